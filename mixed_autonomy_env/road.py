@@ -8,7 +8,10 @@ Lane numbering follows the paper: lane 0 is the slow lane next to the ramps,
 lane 2 the fast lane; :data:`AUX_LANE` (-1) is the auxiliary lane right of lane 0,
 which is the on-ramp and acceleration lane near the start and the deceleration
 lane near the end. highway-env numbers lanes from the left (its y axis points
-right of the direction of travel), so main lane ``k`` lies at ``y = (2 - k) * w``.
+right of the direction of travel), so main lane ``k`` lies at ``y = (2 - k) * w``
+and has highway-env lane id ``2 - k`` in its road segment (the auxiliary lane:
+id 3), which keeps highway-env's side-lane logic (``RoadNetwork.side_lanes``)
+right: the auxiliary lane is next to lane 0.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numpy as np
 from highway_env.road.lane import LineType, SineLane, StraightLane
 from highway_env.road.road import RoadNetwork
 
-from mixed_autonomy_env.config import N_MAIN_LANES, RampConfig
+from mixed_autonomy_env.config import RampConfig
 
 SLOW_LANE = 0
 MIDDLE_LANE = 1
@@ -36,6 +39,11 @@ RAMP_START = "ramp_start"
 OFF_RAMP_END = "off_ramp_end"
 
 RAMP_OFFSET = 8.0  # [m] lateral offset of the ramps' far ends from the aux lane
+
+
+def highway_env_lane_id(lane: int) -> int:
+    """highway-env lane id (within a road segment) of our lane number."""
+    return FAST_LANE - lane
 
 
 def lateral_position(lane: np.ndarray | float, lane_width: float) -> np.ndarray:
@@ -68,7 +76,7 @@ def build_road_network(cfg: RampConfig) -> RoadNetwork:
         (DIVERGE_END, MAIN_END, cfg.diverge_end, cfg.road_length, False),
     ]
     for start, end, x0, x1, beside_aux in cuts:
-        for lane in range(N_MAIN_LANES):
+        for lane in range(FAST_LANE, SLOW_LANE - 1, -1):  # highway-env ids 0, 1, 2
             y = float(lateral_position(lane, w))
             left = c if lane == FAST_LANE else s
             right = (s if beside_aux else c) if lane == SLOW_LANE else n
