@@ -57,11 +57,6 @@ class DriverParams:
         )
 
 
-def _not_zero(x: np.ndarray) -> np.ndarray:
-    """highway-env's ``utils.not_zero`` over arrays."""
-    return np.where(np.abs(x) > _NOT_ZERO, x, np.copysign(_NOT_ZERO, x))
-
-
 def idm_acceleration(
     p: DriverParams,
     speed: np.ndarray,
@@ -83,12 +78,12 @@ def idm_acceleration(
     Returns:
         Acceleration [m/s^2].
     """
-    free = p.comfort_acc_max * (
-        1.0
-        - np.power(np.maximum(speed, 0.0) / np.abs(_not_zero(target_speed)), p.delta)
-    )
+    # |not_zero(v)| = max(|v|, eps), and not_zero's sign vanishes in a square.
+    ratio = np.maximum(speed, 0.0) / np.maximum(np.abs(target_speed), _NOT_ZERO)
+    free = p.comfort_acc_max * (1.0 - np.power(ratio, p.delta))
     gap = p.desired_gap(speed, speed - leader_speed)
-    interaction = p.comfort_acc_max * np.power(gap / _not_zero(distance), 2)
+    closeness = gap / np.maximum(np.abs(distance), _NOT_ZERO)
+    interaction = p.comfort_acc_max * closeness * closeness
     return free - np.where(has_leader, interaction, 0.0)
 
 

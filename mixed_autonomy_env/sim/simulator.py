@@ -113,10 +113,35 @@ class RampSimulator:
         self.deferred_insertions = 0
         self.hv_collisions = 0
         self._trajectory: list[np.ndarray] = []
+        self._draw_arrivals()
         self._prefill()
         self._spawn_cavs()
         self.occupancy = LaneOccupancy.of(self.state)
         self._record()
+
+    def _draw_arrivals(self) -> None:
+        """Draw each lane's Poisson arrival times of the episode in advance.
+
+        Exponential headways per lane up to the time limit; the inflow then
+        only compares the next time with the clock (a Poisson draw per step
+        costs more than the rest of the inflow).
+        """
+        horizon = self.cfg.episode_seconds
+        times = []
+        for rate in self._arrival_rates:
+            t, lane_times = 0.0, []
+            if rate > 0:
+                n = int(rate * horizon + 10 * np.sqrt(rate * horizon + 1)) + 10
+                while t <= horizon:
+                    headways = self.rng.exponential(1.0 / rate, n)
+                    lane_times.append(t + np.cumsum(headways))
+                    t = lane_times[-1][-1]
+            times.append(np.concatenate(lane_times) if lane_times else np.zeros(0))
+        width = max(len(t) for t in times) + 1
+        self._arrival_times = np.full((N_MAIN_LANES, width), np.inf)
+        for lane, t in enumerate(times):
+            self._arrival_times[lane, : len(t)] = t
+        self._next_arrival = np.zeros(N_MAIN_LANES, dtype=np.int64)
 
     def _prefill(self) -> None:
         """Place HVs on each main lane at the inflow's density, safely spaced."""
@@ -247,7 +272,7 @@ class RampSimulator:
         ignored, started = self._start_cav_lane_changes(lane_command)
         occ = LaneOccupancy.of(s) if started.any() else self.occupancy
         acc = self._drive_hvs(occ)
-        acc[:m] = np.clip(accel, cfg.cav_accel_min, cfg.cav_accel_max)
+        acc[:m] = np.minimum(np.maximum(accel, cfg.cav_accel_min), cfg.cav_accel_max)
         self._integrate(acc)
 
         cav_accel = np.where(was_active, s.accel[:m], 0.0)
@@ -303,8 +328,9 @@ class RampSimulator:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Start the CAV lane changes that are possible; report the others."""
         cfg, s, m = self.cfg, self.state, self.n_cavs
-        active = s.active[:m]
-        wants = active & (command != LANE_KEEP)
+        wants = s.active[:m] & (command != LANE_KEEP)
+        if not wants.any():
+            return wants, wants.copy()
         lane = s.lane[:m]
         target = lane - command  # left (-1) -> toward lane 2
         x = s.x[:m]
@@ -431,7 +457,7 @@ class RampSimulator:
         """Trapezoidal position update with speeds kept in [0, speed_limit]."""
         s, dt = self.state, self.cfg.dt
         a = s.active
-        v_new = np.clip(s.speed + acc * dt, 0.0, self.cfg.speed_limit)
+        v_new = np.minimum(np.maximum(s.speed + acc * dt, 0.0), self.cfg.speed_limit)
         s.x = np.where(a, s.x + 0.5 * (s.speed + v_new) * dt, s.x)
         s.accel = np.where(a, (v_new - s.speed) / dt, 0.0)
         s.speed = np.where(a, v_new, s.speed)
@@ -461,34 +487,40 @@ class RampSimulator:
 
         occ = LaneOccupancy.of(s)
         rear, front = occ.overlapping_pairs(s.x, cfg.vehicle_length)
-        hv_hv = ~s.is_cav[rear] & ~s.is_cav[front]
-        crashed = np.zeros(len(s.x), dtype=bool)
-        crashed[rear] = True
-        crashed[front] = True
-
+        n_hv_hv = int(np.count_nonzero(~s.is_cav[rear] & ~s.is_cav[front]))
         x, lane, target = s.x[:m], s.lane[:m], s.target_lane[:m]
-        on_ramp_side = x < cfg.diverge_start
-        unmerged = (lane == AUX_LANE) & (target == AUX_LANE) & on_ramp_side
+        # Cheap screen first: most steps settle nobody.
+        crashed = np.zeros(m, dtype=bool)
+        crashed[rear[rear < m]] = True
+        crashed[front[front < m]] = True
+        unmerged_end = (target == AUX_LANE) & (lane == AUX_LANE) & (x >= cfg.merge_end)
         at_diverge = x >= cfg.diverge_end
-        new = np.full(m, -1)
-        new = np.where(at_diverge & (target == AUX_LANE), int(Outcome.EXITED), new)
-        new = np.where(at_diverge & (target != AUX_LANE), int(Outcome.MISSED_EXIT), new)
-        end_of_merge = unmerged & (x >= cfg.merge_end)
-        new = np.where(crashed[:m] | end_of_merge, int(Outcome.CRASHED), new)
+        settle = s.active[:m] & (
+            crashed | at_diverge | (unmerged_end & (x < cfg.diverge_start))
+        )
         if self.time_over:
-            new = np.where(new < 0, int(Outcome.TIMEOUT), new)
-        settle = s.active[:m] & (new >= 0)
+            settle |= s.active[:m]
+        if not settle.any():
+            return n_hv_hv, occ
+        new = np.full(m, int(Outcome.TIMEOUT))
+        new[at_diverge] = np.where(
+            target[at_diverge] == AUX_LANE,
+            int(Outcome.EXITED),
+            int(Outcome.MISSED_EXIT),
+        )
+        new[crashed | (unmerged_end & (x < cfg.diverge_start))] = int(Outcome.CRASHED)
         self.outcome[settle] = new[settle]
         self.outcome_time[settle] = self.time
-        if settle.any():
-            s.active[:m][settle] = False
-            s.uid[:m][settle] = -1
-            occ = LaneOccupancy.of(s)
-        return int(hv_hv.sum()), occ
+        s.active[:m][settle] = False
+        s.uid[:m][settle] = -1
+        occ = LaneOccupancy.of(s)
+        return n_hv_hv, occ
 
     # ------------------------------------------------------------ insertions
     def _inflow(self, occ: LaneOccupancy) -> bool:
-        """Poisson arrivals per lane; insert at the upstream end when it is safe.
+        """Insert the lanes' arrivals at the upstream end when it is safe.
+
+        Arrivals follow the Poisson processes drawn at reset.
 
         Vehicles that cannot enter yet (entry blocked or road full) wait in
         ``pending_insertions``; ``deferred_insertions`` counts them.
@@ -496,7 +528,13 @@ class RampSimulator:
         Returns:
             Whether any HV entered.
         """
-        arrivals = self.rng.poisson(self._arrival_rates * self.cfg.dt)
+        due = self._arrival_times[np.arange(N_MAIN_LANES), self._next_arrival]
+        arrivals = np.zeros(N_MAIN_LANES, dtype=np.int64)
+        while (due <= self.time).any():  # rarely more than one pass
+            come = due <= self.time
+            arrivals += come
+            self._next_arrival += come
+            due = self._arrival_times[np.arange(N_MAIN_LANES), self._next_arrival]
         self.arrivals += arrivals
         self.pending_insertions += arrivals
         entered = False
