@@ -61,15 +61,104 @@ class GraphConfig:
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Every reward constant of both dimensions (SPEC §5).
+    """Every reward constant of both dimensions.
+
+    "Per step" means per simulation step of ``cfg.dt`` seconds; the L terms are
+    summed over the Δ steps of a decision.
 
     Attributes:
-        c1: C1, the lane-changing safety constant [].
-        c2: C2, the following safety constant [].
+        c1: C1, base of the L safety term (> 1) [].
+        lane_safety_weight: w_L, L safety penalty per adjacent-lane neighbour
+            at κ = 1 [per step].
+        fast_lane_reward: f1 paid for driving the whole fast-lane zone in the
+            fast lane [per zone].
+        fast_lane_zone: Length of the fast-lane zone after the entrance
+            (``cfg.merge_start``) [m].
+        slow_lane_reward: f2 paid for driving the whole slow-lane zone in the
+            slow lane or on the deceleration lane [per zone].
+        slow_lane_zone: Length of the slow-lane zone before the diverge point
+            (``cfg.diverge_end``) [m].
+        lane_change_penalty: w3 of f3, per lane change started within the
+            window [per step].
+        lane_change_window: Window of f3 [s].
+        exit_bonus: L reward when the CAV exits [once].
+        missed_exit_penalty: L penalty when it misses the exit [once].
+        lane_crash_penalty: L penalty when it crashes [once].
+        c2: C2, base of the F safety term (> 1) [].
+        follow_safety_weight: w_F, F safety penalty per same-lane neighbour at
+            κ = 1 [per step].
+        lane_speed_ranges: Legal (low, high) speed per main lane 0, 1, 2 [m/s];
+            the auxiliary lane uses lane 0's.
+        speed_reward: f4 inside the range at the highest legal speed [per step].
+        speed_range_penalty: f4 penalty per m/s outside the range
+            [per (m/s) per step].
+        comfort_accel: |a| above which f5 penalises [m/s^2].
+        comfort_penalty: w5 of f5 [per (m/s^2) per step].
+        energy_penalty: w6 of f6 [per MJ].
+        follow_crash_penalty: F penalty when the CAV crashes [once].
     """
 
-    c1: float = 2.0
-    c2: float = 2.0
+    c1: float = 3.0
+    lane_safety_weight: float = 0.02
+    fast_lane_reward: float = 50.0
+    fast_lane_zone: float = 450.0
+    slow_lane_reward: float = 15.0
+    slow_lane_zone: float = 300.0
+    lane_change_penalty: float = 0.01
+    lane_change_window: float = 5.0
+    exit_bonus: float = 25.0
+    missed_exit_penalty: float = 25.0
+    lane_crash_penalty: float = 50.0
+    c2: float = 3.0
+    follow_safety_weight: float = 0.25
+    lane_speed_ranges: tuple[tuple[float, float], ...] = (
+        (10.0, 20.0),
+        (15.0, 27.0),
+        (20.0, 35.0),
+    )
+    speed_reward: float = 1.0
+    speed_range_penalty: float = 0.03
+    comfort_accel: float = 2.0
+    comfort_penalty: float = 0.1
+    energy_penalty: float = 10.0
+    follow_crash_penalty: float = 50.0
+
+    def __post_init__(self) -> None:
+        positive = {"fast_lane_zone", "slow_lane_zone", "lane_change_window"}
+        for f in fields(self):
+            if f.name == "lane_speed_ranges":
+                continue
+            value = getattr(self, f.name)
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            ok = ok and math.isfinite(value)
+            if f.name in ("c1", "c2"):
+                ok, allowed = ok and value > 1.0, "a finite number > 1"
+            elif f.name in positive:
+                ok, allowed = ok and value > 0.0, "a finite number > 0"
+            else:
+                ok, allowed = ok and value >= 0.0, "a finite number ≥ 0"
+            if not ok:
+                raise ValueError(
+                    f"{f.name}={value!r} is out of range: allowed {allowed}"
+                )
+        object.__setattr__(
+            self, "lane_speed_ranges", _check_ranges(self.lane_speed_ranges)
+        )
+
+
+def _check_ranges(ranges: object) -> tuple[tuple[float, float], ...]:
+    """Validate ``lane_speed_ranges`` and return it as a tuple of float pairs."""
+    allowed = "3 pairs (low, high), one per main lane, with 0 ≤ low < high"
+    try:
+        pairs = tuple((float(lo), float(hi)) for lo, hi in ranges)  # type: ignore[attr-defined]
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"lane_speed_ranges={ranges!r}: allowed {allowed}") from err
+    ok = len(pairs) == 3 and all(
+        math.isfinite(hi) and 0.0 <= lo < hi for lo, hi in pairs
+    )
+    if not ok:
+        raise ValueError(f"lane_speed_ranges={ranges!r}: allowed {allowed}")
+    return pairs
 
 
 @dataclass(frozen=True)

@@ -96,10 +96,12 @@ class ScriptedDriver:
         front_ok, rear_ok = self._gap_is_safe(sim, lane + step)
         command = np.where(can_try & front_ok & rear_ok, -step, LANE_KEEP)
         command = np.clip(command, LANE_LEFT, LANE_RIGHT).astype(np.int64)
-        # Blocked: drop behind the vehicle beside, or pull ahead of the one
-        # behind, to open the gap.
+        # Blocked on a mandatory change (merging, heading for the exit): drop
+        # behind the vehicle beside, or pull ahead of the one behind, to open
+        # the gap. A change to the fast lane just waits for one.
         accel = self._accelerate(sim)
-        blocked = can_try & ~(front_ok & rear_ok)
+        mandatory = (lane == AUX_LANE) | (want < lane)
+        blocked = can_try & mandatory & ~(front_ok & rear_ok)
         accel = np.where(blocked & ~front_ok, np.minimum(accel, -self.gap_accel), accel)
         pull_ahead = blocked & front_ok & ~rear_ok
         accel = np.where(

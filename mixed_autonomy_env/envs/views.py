@@ -1,0 +1,80 @@
+"""Pieces both API views share: per-slot infos and rendering."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mixed_autonomy_env.envs.core import SlotStep
+from mixed_autonomy_env.sim.state import TrafficState
+
+
+def slot_info(result: SlotStep, state: TrafficState, i: int) -> dict:
+    """The info dict of CAV slot ``i`` (PettingZoo) after a step or reset."""
+    info = {
+        "lane_decision": bool(result.lane_decision[i]),
+        "lane_command_ignored": bool(result.lane_command_ignored[i]),
+        "reward_L": float(result.reward_L[i]),
+        "reward_F": float(result.reward_F[i]),
+        "reward_terms": {k: float(v[i]) for k, v in result.reward_terms.items()},
+        "outcome": str(result.outcome[i]),
+        "position": float(state.x[i]),
+        "lane": int(state.reference_lane[i]),
+        "speed": float(state.speed[i]),
+    }
+    if result.metrics is not None:
+        info["episode"] = dict(result.metrics)
+    return info
+
+
+def joint_info(result: SlotStep, state: TrafficState, n_cavs: int) -> dict:
+    """The info dict of the centralised view: per-slot arrays of length M."""
+    m = n_cavs
+    info = {
+        "lane_decision": result.lane_decision.copy(),
+        "lane_command_ignored": result.lane_command_ignored.copy(),
+        "reward_L": result.reward_L.copy(),
+        "reward_F": result.reward_F.copy(),
+        "reward_terms": {k: v.copy() for k, v in result.reward_terms.items()},
+        "outcome": tuple(result.outcome.tolist()),  # str labels per slot
+        "done_slots": result.terminated | result.truncated,
+        "position": state.x[:m].copy(),
+        "lane": state.reference_lane[:m].copy(),
+        "speed": state.speed[:m].copy(),
+    }
+    if result.metrics is not None:
+        info["episode"] = dict(result.metrics)
+    return info
+
+
+class RenderingMixin:
+    """``render_mode`` handling with highway-env's graphics (lazy import)."""
+
+    render_modes = ("human", "rgb_array")
+
+    def _init_rendering(self, render_mode: str | None) -> None:
+        if render_mode is not None and render_mode not in self.render_modes:
+            raise ValueError(
+                f"render_mode={render_mode!r}: allowed None or {self.render_modes}"
+            )
+        self.render_mode = render_mode
+        self._renderer = None
+
+    def render(self) -> np.ndarray | None:
+        """An H×W×3 uint8 frame (``"rgb_array"``) or a window update (``"human"``)."""
+        if self.render_mode is None:
+            raise ValueError("render() needs render_mode='rgb_array' or 'human'")
+        if self._renderer is None:
+            from mixed_autonomy_env.rendering import TrafficRenderer
+
+            self._renderer = TrafficRenderer(self.cfg, self.render_mode)
+        return self._renderer.render(self._episode.sim.state)
+
+    def _render_if_human(self) -> None:
+        if self.render_mode == "human":
+            self.render()
+
+    def close(self) -> None:
+        """Close the window or the off-screen renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
