@@ -25,11 +25,20 @@ Traffic, for ``n`` vehicles in all:
   in this network. The ramp vehicles still cost what any vehicle costs: their
   own IDM/MOBIL decisions and every other vehicle's neighbour and collision
   scans over them.
+
+:class:`HighwayEnvGraphObserver` adds what a user of highway-env who wants a
+graph observation for several controlled vehicles would build after each step,
+so that the whole environment step of MixedAutonomyRamp (simulation, graphs,
+rewards) can be timed against highway-env's simulation *plus* an observation of
+the same size: see its docstring.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from highway_env.envs.common.observation import KinematicObservation
 from highway_env.road.road import Road
 from highway_env.vehicle.behavior import IDMVehicle
 
@@ -44,6 +53,8 @@ from mixed_autonomy_env.road import (
 
 RAMP_SHARE = 10
 """One vehicle in this many starts on the on-ramp."""
+OBSERVED_FEATURES = ("presence", "x", "y", "vx", "vy")
+"""Columns of highway-env's :class:`KinematicObservation` used per node."""
 
 
 class RampVehicle(IDMVehicle):
@@ -171,3 +182,137 @@ class HighwayEnvReference:
     def _gap(speed: float) -> float:
         """IDM desired centre-to-centre gap at ``speed`` [m/s], in [m]."""
         return IDMVehicle.DISTANCE_WANTED + speed * IDMVehicle.TIME_WANTED
+
+
+@dataclass
+class _ObservedEnv:
+    """The attributes of an ``AbstractEnv`` that ``KinematicObservation`` reads."""
+
+    road: Road
+    PERCEPTION_DISTANCE: float  # [m]  # noqa: N815 - highway-env's attribute name
+    np_random: np.random.Generator
+    vehicle: IDMVehicle | None = None
+
+
+class HighwayEnvGraphObserver:
+    """Graph observations of a :class:`HighwayEnvReference` road, highway-env style.
+
+    What it builds after each step, for each of ``n_controlled`` observers (the
+    ramp vehicles first, standing in for the CAVs; then the first main-lane
+    vehicles), exactly as highway-env's ``MultiAgentObservation`` builds one
+    observation per controlled vehicle:
+
+    - Nodes: a :class:`~highway_env.envs.common.observation.KinematicObservation`
+      with features ``presence, x, y, vx, vy``, ``vehicles_count = N`` (every
+      vehicle on the road, like the N-node graph of MixedAutonomyRamp),
+      ``see_behind=True``, relative coordinates, normalised and clipped, over a
+      perception distance of the whole road: [N, 5], the observer first and
+      the others sorted by distance.
+    - Edges: the observer's row of two N×N adjacencies built with NumPy from
+      those nodes, as a GNN-on-highway-env user would: same-lane vehicles
+      (``|Δy| < w/2``) weigh ``exp(−Δd/λ_d − λ_v/Δv)`` where ``Δd < Y`` or
+      ``Δv ≥ ΔV`` (F), adjacent-lane ones ``max(0, 1 − Δd/X)`` (L), with the
+      thresholds of :class:`~mixed_autonomy_env.config.GraphConfig`, plus
+      self-loops.
+    - Safety: the observer's leader and follower in its own lane and in each
+      side lane, from highway-env's ``road.neighbour_vehicles`` (the six
+      neighbours κ_1..κ_6 are taken from), and their bumper gaps.
+    - Reward: a speed term and a crash term per observer, like highway-env's
+      per-vehicle ``_rewards``.
+
+    Args:
+        reference: The highway-env road to observe.
+        n_controlled: Observers (controlled vehicles).
+
+    Attributes:
+        observations: Per observer, ``nodes`` [N, 5], ``adj_L`` and ``adj_F``
+            [N, N] float32, ``gaps`` [6] [m] and ``reward`` [1], after the last
+            :meth:`observe`.
+    """
+
+    def __init__(self, reference: HighwayEnvReference, n_controlled: int) -> None:
+        cfg = reference.cfg
+        self.reference = reference
+        self.graph = cfg.graph_params
+        self.lane_width = cfg.lane_width
+        vehicles = reference.road.vehicles
+        if not 1 <= n_controlled <= len(vehicles):
+            raise ValueError(f"n_controlled={n_controlled}: allowed 1..{len(vehicles)}")
+        self.n_nodes = len(vehicles)
+        self._span = np.array([cfg.road_length, 3 * cfg.lane_width, cfg.speed_limit])
+        env = _ObservedEnv(reference.road, cfg.road_length, reference.rng)
+        self._kinematics = []
+        for _ in range(n_controlled):
+            observation = KinematicObservation(
+                env,
+                features=list(OBSERVED_FEATURES),
+                vehicles_count=self.n_nodes,
+                features_range={
+                    "x": [-cfg.road_length, cfg.road_length],
+                    "y": [-self._span[1], self._span[1]],
+                    "vx": [-cfg.speed_limit, cfg.speed_limit],
+                    "vy": [-cfg.speed_limit, cfg.speed_limit],
+                },
+                see_behind=True,
+            )
+            self._kinematics.append(observation)
+        self.observations: list[dict[str, np.ndarray]] = []
+
+    def _observers(self) -> list[IDMVehicle]:
+        """The controlled vehicles now: ramp vehicles first (slots get reused)."""
+        vehicles = self.reference.road.vehicles
+        ramp = [v for v in vehicles if isinstance(v, RampVehicle)]
+        main = [v for v in vehicles if not isinstance(v, RampVehicle)]
+        return (ramp + main)[: len(self._kinematics)]
+
+    def observe(self) -> list[dict[str, np.ndarray]]:
+        """Build every observer's observation of the current road."""
+        road, g = self.reference.road, self.graph
+        self.observations = []
+        for observation, vehicle in zip(
+            self._kinematics, self._observers(), strict=True
+        ):
+            observation.observer_vehicle = vehicle
+            nodes = observation.observe().astype(np.float32)
+            dx, dy, dvx = (np.abs(nodes[:, 1:4]) * self._span).T  # [m], [m], [m/s]
+            present = nodes[:, 0] > 0
+            same = present & (dy < self.lane_width / 2)
+            beside = present & (np.abs(dy - self.lane_width) < self.lane_width / 2)
+            dv = np.maximum(dvx, g.min_speed_diff)
+            inside = (dx < g.fl_distance) | (dv >= g.speed_diff_threshold)
+            n = self.n_nodes
+            adj_l = np.zeros((n, n), dtype=np.float32)
+            adj_f = np.zeros((n, n), dtype=np.float32)
+            adj_l[0] = np.maximum(0.0, 1.0 - dx / g.lc_distance) * beside
+            adj_f[0] = np.exp(-dx / g.lambda_d - g.lambda_v / dv) * (same & inside)
+            adj_l.flat[:: n + 1] = present
+            adj_f.flat[:: n + 1] = present
+            self.observations.append(
+                {
+                    "nodes": nodes,
+                    "adj_L": adj_l,
+                    "adj_F": adj_f,
+                    "gaps": self._gaps(road, vehicle),
+                    "reward": np.array(
+                        [vehicle.speed / self._span[2] - float(vehicle.crashed)]
+                    ),
+                }
+            )
+        return self.observations
+
+    @staticmethod
+    def _gaps(road: Road, vehicle: IDMVehicle) -> np.ndarray:
+        """Bumper gaps [m] to the leader and follower in the own and side lanes.
+
+        Columns: own front, own rear, then front and rear of each side lane
+        (``inf`` where there is no such lane or vehicle).
+        """
+        lanes = [vehicle.lane_index, *road.network.side_lanes(vehicle.lane_index)]
+        gaps = np.full(6, np.inf)
+        for k, lane in enumerate(lanes):
+            for j, other in enumerate(road.neighbour_vehicles(vehicle, lane)):
+                if other is not None:
+                    gaps[2 * k + j] = vehicle.lane_distance_to(
+                        other, road.network.get_lane(lane)
+                    )
+        return np.abs(gaps) - vehicle.LENGTH

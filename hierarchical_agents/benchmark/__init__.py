@@ -1,0 +1,10 @@
+"""The benchmark of the paper's six algorithms: Table IV and its figures.
+
+Layout: :mod:`.profiles` (budgets), :mod:`.cell` (train and test one algorithm
+× seed, resumable), :mod:`.backends` (local process pool or Ray),
+:mod:`.table` (Table IV), :mod:`.figures`, :mod:`.report`, :mod:`.cli`.
+"""
+
+from hierarchical_agents.benchmark.cli import main
+
+__all__ = ["main"]

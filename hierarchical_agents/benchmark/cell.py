@@ -1,0 +1,297 @@
+"""One cell of the benchmark grid: train an algorithm on a seed, then test it.
+
+A cell's folder holds everything it produced::
+
+    cells/<algorithm>/seed_<s>/
+        checkpoint.zip, replay.pkl   resumable training state (while training)
+        train_episodes.csv           one row per training episode
+        model.zip                    the trained model
+        test_episodes.csv            one row per test episode
+        median_trajectories.npz      every vehicle's (t, x, lane, v) in the
+                                     median-reward test episode
+        result.json                  written last: the cell is finished
+        error.txt                    the traceback, if the cell failed
+
+Every file is written atomically, so an interrupted run leaves either the old
+or the new version. Rerunning a finished cell returns its ``result.json``;
+rerunning an unfinished one resumes from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from hierarchical_agents.benchmark.storage import (
+    read_json,
+    write_atomically,
+    write_json,
+)
+from hierarchical_agents.evaluation import evaluate
+from hierarchical_agents.registry import (
+    algorithm_env_config,
+    load_algorithm,
+    make_algorithm,
+)
+from mixed_autonomy_env import MixedAutonomyRampEnv
+
+TEST_SEED_BASE = 1_000_000
+"""Test episodes use seeds from here on; training episode k of seed s uses
+``s + k`` (see ``CAVAlgorithm``), so the two never meet below a million
+training episodes."""
+
+TEST_METRICS = (
+    "success_rate",
+    "n_braking",
+    "travel_time",
+    "energy",
+    "reward_L",
+    "reward_F",
+)
+"""The per-episode test metrics of Table IV (SPEC §6)."""
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """What one cell runs.
+
+    Attributes:
+        algorithm: Name in Table II.
+        seed: Training seed.
+        out_dir: The benchmark's output folder.
+        train_episodes: Training episodes.
+        test_episodes: Greedy test episodes.
+        checkpoint_every: Checkpoint period [episodes].
+        overrides: Constructor overrides for the algorithm.
+        env_config: Extra env config (on top of what the algorithm needs).
+    """
+
+    algorithm: str
+    seed: int
+    out_dir: str
+    train_episodes: int
+    test_episodes: int
+    checkpoint_every: int
+    overrides: dict[str, Any] = field(default_factory=dict)
+    env_config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def folder(self) -> Path:
+        """The cell's folder."""
+        return Path(self.out_dir) / "cells" / self.algorithm / f"seed_{self.seed}"
+
+    @property
+    def test_seed(self) -> int:
+        """Seed of the first test episode (episode k adds k)."""
+        return TEST_SEED_BASE + 1000 * self.seed
+
+
+@dataclass
+class CellResult:
+    """Outcome of a cell.
+
+    Attributes:
+        algorithm: Name in Table II.
+        seed: Training seed.
+        status: ``"done"`` or ``"failed"``.
+        train_seconds: Wall time of training in this and earlier runs [s].
+        test_seconds: Wall time of testing [s].
+        train_episodes: Training episodes completed.
+        train_steps: Env steps trained.
+        resumed_from: Episodes already done when this run started.
+        error: The traceback of a failure.
+    """
+
+    algorithm: str
+    seed: int
+    status: str
+    train_seconds: float = 0.0
+    test_seconds: float = 0.0
+    train_episodes: int = 0
+    train_steps: int = 0
+    resumed_from: int = 0
+    error: str = ""
+
+
+class EpisodeRecorder(BaseCallback):
+    """Logs each training episode, checkpoints, and stops after a budget.
+
+    Args:
+        spec: The cell.
+        rows: Training-episode rows so far (kept across resumes).
+        elapsed: Training seconds spent in earlier runs.
+    """
+
+    def __init__(self, spec: CellSpec, rows: list[dict[str, float]], elapsed: float):
+        super().__init__()
+        self.spec = spec
+        self.rows = rows
+        self.elapsed = elapsed
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if not (self.locals.get("terminated") or self.locals.get("truncated")):
+            return True
+        summary = dict(self.locals.get("episode_summary") or {})
+        row = {"episode": float(self.model.num_episodes), **summary}
+        row["steps"] = float(self.model.num_timesteps)
+        self.rows.append(row)
+        done = self.model.num_episodes >= self.spec.train_episodes
+        if done or self.model.num_episodes % self.spec.checkpoint_every == 0:
+            self.checkpoint()
+        return not done
+
+    def seconds(self) -> float:
+        """Training seconds including earlier runs [s]."""
+        return self.elapsed + time.perf_counter() - self._start
+
+    def checkpoint(self) -> None:
+        """Save model, replay buffer and episode log (each atomically)."""
+        folder = self.spec.folder
+        write_atomically(folder / "replay.pkl", self.model.save_replay_buffer)
+        write_csv(folder / "train_episodes.csv", self.rows)
+        write_json(folder / "train_state.json", {"seconds": self.seconds()})
+        # The model last: its presence means the other files match it.
+        write_atomically(folder / "checkpoint.zip", self.model.save)
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Write rows (dicts) as CSV atomically; the header is the union of keys."""
+    keys: list[str] = []
+    for row in rows:
+        keys += [k for k in row if k not in keys]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomically(path, lambda tmp: tmp.write_text(buffer.getvalue()))
+
+
+def read_csv(path: Path) -> list[dict[str, float]]:
+    """Rows of a CSV written by :func:`write_csv`, as floats."""
+    with open(path, newline="") as f:
+        return [
+            {k: float(v) for k, v in row.items() if v != ""}
+            for row in csv.DictReader(f)
+        ]
+
+
+def run_cell(spec: CellSpec) -> CellResult:
+    """Train and test one cell, resuming or skipping what is already done.
+
+    Never raises: a failure is written to ``error.txt`` and returned.
+    """
+    folder = spec.folder
+    result_file = folder / "result.json"
+    if result_file.exists():
+        return CellResult(**read_json(result_file))
+    folder.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)  # cells run side by side, one core each
+    try:
+        result = _train_and_test(spec)
+    except Exception:  # noqa: BLE001 - reported, so the other cells go on
+        error = traceback.format_exc()
+        (folder / "error.txt").write_text(error)
+        return CellResult(spec.algorithm, spec.seed, "failed", error=error)
+    (folder / "error.txt").unlink(missing_ok=True)
+    write_json(result_file, asdict(result))
+    for name in ("checkpoint.zip", "replay.pkl", "train_state.json"):
+        (folder / name).unlink(missing_ok=True)
+    return result
+
+
+def make_env(spec: CellSpec, record_trajectories: bool = False) -> MixedAutonomyRampEnv:
+    """The env of a cell: what its algorithm needs plus the extra config."""
+    config = {
+        **spec.env_config,
+        **algorithm_env_config(spec.algorithm),
+        "record_trajectories": record_trajectories,
+    }
+    return MixedAutonomyRampEnv(config=config)
+
+
+def _train_and_test(spec: CellSpec) -> CellResult:
+    folder = spec.folder
+    env = make_env(spec)
+    checkpoint = folder / "checkpoint.zip"
+    if (folder / "model.zip").exists():  # trained, test unfinished
+        model = load_algorithm(str(folder / "model.zip"), env=env)
+        rows = read_csv(folder / "train_episodes.csv")
+        elapsed = read_json(folder / "train_state.json")["seconds"]
+        resumed_from = model.num_episodes
+    else:
+        if checkpoint.exists():
+            model = load_algorithm(str(checkpoint), env=env)
+            model.load_replay_buffer(folder / "replay.pkl")
+            rows = read_csv(folder / "train_episodes.csv")[: model.num_episodes]
+            elapsed = read_json(folder / "train_state.json")["seconds"]
+        else:
+            model = make_algorithm(
+                spec.algorithm, env, seed=spec.seed, **spec.overrides
+            )
+            rows, elapsed = [], 0.0
+        resumed_from = model.num_episodes
+        recorder = EpisodeRecorder(spec, rows, elapsed)
+        remaining = spec.train_episodes - model.num_episodes
+        if remaining > 0:
+            steps_bound = remaining * env.cfg.n_steps  # episodes end by then
+            model.learn(
+                steps_bound,
+                callback=recorder,
+                progress_bar=False,
+                reset_num_timesteps=resumed_from == 0,
+            )
+        write_csv(folder / "train_episodes.csv", rows)
+        elapsed = recorder.seconds()
+        write_json(folder / "train_state.json", {"seconds": elapsed})
+        write_atomically(folder / "model.zip", model.save)
+
+    start = time.perf_counter()
+    test_rows, trajectories = _test(model, spec)
+    write_csv(folder / "test_episodes.csv", test_rows)
+    median = _median_episode(test_rows)
+    write_atomically(
+        folder / "median_trajectories.npz",
+        lambda tmp: _save_npz(tmp, trajectories[median]),
+    )
+    return CellResult(
+        algorithm=spec.algorithm,
+        seed=spec.seed,
+        status="done",
+        train_seconds=elapsed,
+        test_seconds=time.perf_counter() - start,
+        train_episodes=model.num_episodes,
+        train_steps=model.num_timesteps,
+        resumed_from=resumed_from,
+    )
+
+
+def _test(model, spec: CellSpec) -> tuple[list[dict[str, float]], list[dict]]:
+    """Greedy test episodes on seeds disjoint from training; keep trajectories."""
+    env = make_env(spec, record_trajectories=True)
+    rows, trajectories = [], []
+    for k in range(spec.test_episodes):
+        (row,) = evaluate(model, env, n_episodes=1, seed=spec.test_seed + k)
+        rows.append({"episode": float(k), "seed": float(spec.test_seed + k), **row})
+        trajectories.append(env.trajectories())
+    return rows, trajectories
+
+
+def _median_episode(rows: list[dict[str, float]]) -> int:
+    """Index of the test episode with the median total reward (L + F)."""
+    totals = np.array([r["ep_reward_L"] + r["ep_reward_F"] for r in rows])
+    return int(np.argsort(totals)[(len(totals) - 1) // 2])
+
+
+def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)

@@ -1,0 +1,204 @@
+"""Replay buffer of graph observations with per-CAV-slot transitions.
+
+SB3's ``DictReplayBuffer`` holds one scalar reward and done per env and step,
+and its next observation is always the next step's. Here one env step carries
+up to M CAV transitions, each with its own reward, done and presence mask, and a
+lane-changing transition spans Δ steps that start at different steps for
+different CAVs. So this buffer stores each observation once (a *snapshot*) and
+one transition per (snapshot, slot) that points at its own next snapshot;
+samples are SB3-style NamedTuples of (snapshot, slot) pairs.
+
+To keep memory low only the CAV rows ``adj[:M]`` are stored (HV rows hold only
+their self-loop, which the extractors rebuild), and only one dimension's keys.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from torch import Tensor
+
+from hierarchical_agents.adapter import NODE_MASK, adj_key, graph_sizes, nodes_key
+
+
+class GraphReplaySamples(NamedTuple):
+    """A batch of B CAV transitions.
+
+    Attributes:
+        observations: ``nodes_*`` [B, N, F], ``adj_*`` [B, M, N], ``node_mask``
+            [B, N].
+        slots: [B] long, the CAV slot of each transition.
+        actions: [B] (long lane/joint index, or float normalised accel in [-1, 1]).
+        next_observations: like ``observations``.
+        rewards: [B] float.
+        dones: [B] float, 1 where the slot's outcome is final (no bootstrap).
+    """
+
+    observations: dict[str, Tensor]
+    slots: Tensor
+    actions: Tensor
+    next_observations: dict[str, Tensor]
+    rewards: Tensor
+    dones: Tensor
+
+
+class GraphReplayBuffer:
+    """Ring buffer of snapshots plus per-slot transitions between snapshots.
+
+    Args:
+        buffer_size: number of snapshots kept.
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``: which node features and adjacency to keep.
+        discrete: whether actions are integer indices (else float).
+        device: torch device of the samples.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        dimension: str,
+        discrete: bool,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        if buffer_size < 2:
+            raise ValueError(f"buffer_size must be >= 2, got {buffer_size}")
+        n, m = graph_sizes(observation_space)
+        f = observation_space[nodes_key(dimension)].shape[-1]
+        self.buffer_size = buffer_size
+        self.dimension = dimension
+        self.device = torch.device(device)
+        self.nodes_key, self.adj_key = nodes_key(dimension), adj_key(dimension)
+        self.n_cavs = m
+        self.nodes = np.zeros((buffer_size, n, f), dtype=np.float32)
+        self.adj = np.zeros((buffer_size, m, n), dtype=np.float32)
+        self.node_mask = np.zeros((buffer_size, n), dtype=np.float32)
+        self.valid = np.zeros((buffer_size, m), dtype=bool)
+        self.actions = np.zeros((buffer_size, m), np.int64 if discrete else np.float32)
+        self.rewards = np.zeros((buffer_size, m), dtype=np.float32)
+        self.dones = np.zeros((buffer_size, m), dtype=np.float32)
+        self.next_index = np.zeros((buffer_size, m), dtype=np.int64)
+        self.pos = 0
+        self.full = False
+
+    def __len__(self) -> int:
+        """Number of stored transitions."""
+        return int(self.valid.sum())
+
+    def add_observation(self, obs: dict[str, np.ndarray]) -> int:
+        """Store a snapshot and return its index (overwrites the oldest).
+
+        Args:
+            obs: one unbatched env observation (full ``adj``; rows M: dropped).
+        """
+        i = self.pos
+        self.nodes[i] = obs[self.nodes_key]
+        self.adj[i] = obs[self.adj_key][: self.n_cavs]
+        self.node_mask[i] = obs[NODE_MASK]
+        self.valid[i] = False
+        self.pos = (i + 1) % self.buffer_size
+        self.full = self.full or self.pos == 0
+        return i
+
+    def add_transitions(
+        self,
+        index: int,
+        slots: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        dones: np.ndarray,
+        next_index: np.ndarray | int,
+    ) -> None:
+        """Complete the transitions of ``slots`` that start at snapshot ``index``.
+
+        Args:
+            index: snapshot of the observation the actions were chosen on.
+            slots: [M] bool, which slots hold a transition.
+            actions: [M] actions.
+            rewards: [M] rewards.
+            dones: [M] bool, final outcome (no bootstrap).
+            next_index: [M] or scalar, snapshot of each slot's next observation.
+        """
+        slots = np.asarray(slots, dtype=bool)
+        self.valid[index] |= slots
+        self.actions[index, slots] = np.asarray(actions)[slots]
+        self.rewards[index, slots] = np.asarray(rewards)[slots]
+        self.dones[index, slots] = np.asarray(dones, dtype=np.float32)[slots]
+        nxt = np.broadcast_to(np.asarray(next_index), slots.shape)
+        self.next_index[index, slots] = nxt[slots]
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> GraphReplaySamples:
+        """Draw ``batch_size`` transitions uniformly (with replacement).
+
+        Raises:
+            ValueError: if the buffer holds no transition.
+        """
+        flat = np.flatnonzero(self.valid)
+        if flat.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        pick = flat[rng.integers(0, flat.size, size=batch_size)]
+        idx, slots = np.divmod(pick, self.n_cavs)
+        nxt = self.next_index[idx, slots]
+        return GraphReplaySamples(
+            observations=self._obs(idx),
+            slots=self._tensor(slots),
+            actions=self._tensor(self.actions[idx, slots]),
+            next_observations=self._obs(nxt),
+            rewards=self._tensor(self.rewards[idx, slots]),
+            dones=self._tensor(self.dones[idx, slots]),
+        )
+
+    def _obs(self, idx: np.ndarray) -> dict[str, Tensor]:
+        return {
+            self.nodes_key: self._tensor(self.nodes[idx]),
+            self.adj_key: self._tensor(self.adj[idx]),
+            NODE_MASK: self._tensor(self.node_mask[idx]),
+        }
+
+    def _tensor(self, array: np.ndarray) -> Tensor:
+        return torch.as_tensor(array, device=self.device)
+
+
+_Pending = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+class StepWriter:
+    """Feeds a buffer whose transitions all span one env step (F, D3QN).
+
+    Each step's snapshot is written before acting; the step's transitions are
+    completed once the next snapshot exists (the next step's, or the episode's
+    final observation).
+
+    Args:
+        buffer: the buffer to fill.
+    """
+
+    def __init__(self, buffer: GraphReplayBuffer) -> None:
+        self.buffer = buffer
+        self._pending: _Pending | None = None
+
+    def observe(self, obs: dict[str, np.ndarray]) -> int:
+        """Write the snapshot ``obs``, completing the previous step; its index."""
+        index = self.buffer.add_observation(obs)
+        if self._pending is not None:
+            self.buffer.add_transitions(*self._pending, next_index=index)
+            self._pending = None
+        return index
+
+    def step(
+        self,
+        index: int,
+        slots: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        dones: np.ndarray,
+    ) -> None:
+        """Hold the step's transitions (from snapshot ``index``) until the next."""
+        self._pending = (index, slots, actions, rewards, dones)
+
+    def discard(self) -> None:
+        """Drop a held step (an interrupted episode)."""
+        self._pending = None

@@ -1,0 +1,66 @@
+"""Greedy test episodes (§V-C: each model is tested 10 times)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from hierarchical_agents.adapter import slot_rewards
+from hierarchical_agents.base import CAVAlgorithm
+
+
+def evaluate(
+    model: CAVAlgorithm,
+    env: gym.Env,
+    n_episodes: int = 10,
+    deterministic: bool = True,
+    seed: int | None = None,
+    render: bool = False,
+    progress_bar: bool = False,
+) -> list[dict[str, float]]:
+    """Run test episodes and return one metrics dict per episode.
+
+    Args:
+        model: a trained algorithm.
+        env: the env to test on (``render_mode`` set for rendering).
+        n_episodes: number of episodes.
+        deterministic: greedy actions.
+        seed: episode k is reset with ``seed + k``; None leaves it unseeded.
+        render: call ``env.render()`` every step.
+        progress_bar: show a tqdm bar over episodes.
+
+    Returns:
+        Per episode: ``ep_reward_L``, ``ep_reward_F``, ``ep_len`` and the env's
+        ``info["episode"]`` metrics.
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    results = []
+    for k in tqdm(range(n_episodes), disable=not progress_bar, unit="episode"):
+        obs, info = env.reset(seed=None if seed is None else seed + k)
+        state: Any = None
+        totals = {"ep_reward_L": 0.0, "ep_reward_F": 0.0, "ep_len": 0.0}
+        done = False
+        while not done:
+            action, state = model.predict(
+                obs,
+                state,
+                deterministic=deterministic,
+                lane_decision=info.get("lane_decision"),
+            )
+            obs, _, terminated, truncated, info = env.step(action)
+            r_l, r_f = slot_rewards(info, model.n_cavs)
+            totals["ep_reward_L"] += float(r_l.sum())
+            totals["ep_reward_F"] += float(r_f.sum())
+            totals["ep_len"] += 1
+            done = bool(terminated or truncated)
+            if render:
+                env.render()
+        for key, value in dict(info.get("episode", {})).items():
+            if np.isscalar(value) and not isinstance(value, str):
+                totals[key] = float(value)
+        results.append(totals)
+    return results

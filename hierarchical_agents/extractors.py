@@ -1,0 +1,210 @@
+"""Feature extractors: one embedding per CAV slot from the graph observation.
+
+Each extractor is an SB3 ``BaseFeaturesExtractor`` that reads one decision
+dimension (``"L"`` or ``"F"``) of the Dict observation and returns
+``[B, M, features_dim]``: row ``i`` is CAV slot ``i``'s embedding, zero where the
+slot is empty. Parameters are shared across CAVs; each CAV's action head reads
+its own row. The feature dimension is taken from the observation space, so the
+same class works on basic and multilevel graphs.
+
+======================= ============ ===================================
+class                   paper name   graph use
+======================= ============ ===================================
+``MLPExtractor``        DNN          none: the CAV's own node features
+``GCNExtractor``        GCN          weighted (multilevel) or binary
+``MGATExtractor``       MGAT         edges only (weights ignored)
+``MLMGATExtractor``     ML-MGAT      logits × edge weight a_uv
+======================= ============ ===================================
+"""
+
+from __future__ import annotations
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import Tensor, nn
+
+from hierarchical_agents.adapter import (
+    NODE_MASK,
+    adj_key,
+    check_observation_space,
+    graph_sizes,
+    nodes_key,
+)
+from hierarchical_agents.layers import RowGATConv, RowGCNConv
+
+
+class _SlotExtractor(BaseFeaturesExtractor):
+    """Common part: picks the dimension's keys and masks empty slots.
+
+    Args:
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        features_dim: embedding size per CAV slot.
+    """
+
+    def __init__(
+        self, observation_space: spaces.Dict, dimension: str, features_dim: int
+    ) -> None:
+        check_observation_space(observation_space)
+        super().__init__(observation_space, features_dim)
+        self.dimension = dimension
+        self.nodes_key = nodes_key(dimension)
+        self.adj_key = adj_key(dimension)
+        self.n_nodes, self.n_cavs = graph_sizes(observation_space)
+        self.in_features = observation_space[self.nodes_key].shape[-1]
+
+    def _inputs(self, obs: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+        """Masked node features [B, N, F], CAV adjacency rows [B, M, N], mask."""
+        mask = obs[NODE_MASK].float()
+        x = obs[self.nodes_key] * mask.unsqueeze(-1)
+        adj = obs[self.adj_key][:, : self.n_cavs]
+        return x, adj, mask
+
+    def _slot_mask(self, mask: Tensor) -> Tensor:
+        return mask[:, : self.n_cavs].unsqueeze(-1)
+
+
+class MLPExtractor(_SlotExtractor):
+    """DNN: an MLP on each CAV's own node features (no graph).
+
+    Args:
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        features_dim: embedding size per CAV slot.
+        hidden_dim: width of the hidden layer.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        dimension: str = "L",
+        features_dim: int = 64,
+        hidden_dim: int = 64,
+    ) -> None:
+        super().__init__(observation_space, dimension, features_dim)
+        self.net = nn.Sequential(
+            nn.Linear(self.in_features, hidden_dim),
+            nn.ReLU(),
+            nn.Linear(hidden_dim, features_dim),
+            nn.ReLU(),
+        )
+
+    def forward(self, observations: dict[str, Tensor]) -> Tensor:
+        """Embed each CAV slot [B, M, features_dim]."""
+        x, _, mask = self._inputs(observations)
+        return self.net(x[:, : self.n_cavs]) * self._slot_mask(mask)
+
+
+class _GraphExtractor(_SlotExtractor):
+    """Stack of row-restricted graph layers; the last updates the CAV rows only.
+
+    The CAV embedding is ReLU(graph layers' output + a linear skip of the CAV's
+    own features).
+
+    Hidden layers update the CAV rows by message passing and the HV rows by
+    their self-loop (``forward_self``), which is exact under the contract that
+    HV rows hold only their self-loop.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        dimension: str,
+        features_dim: int,
+        layers: list[nn.Module],
+    ) -> None:
+        super().__init__(observation_space, dimension, features_dim)
+        self.layers = nn.ModuleList(layers)
+        # Skip from the CAV's own features: attention and degree normalisation
+        # average the ego node with its neighbours, which dilutes its own state.
+        self.skip = nn.Linear(self.in_features, features_dim)
+
+    def forward(self, observations: dict[str, Tensor]) -> Tensor:
+        """Embed each CAV slot [B, M, features_dim]."""
+        x_in, adj, mask = self._inputs(observations)
+        x, m = x_in, self.n_cavs
+        node_mask = mask.unsqueeze(-1)
+        for layer in self.layers[:-1]:
+            cav = layer(x, adj, mask)
+            hv = layer.forward_self(x[:, m:])
+            x = torch.relu(torch.cat([cav, hv], dim=1)) * node_mask
+        out = self.layers[-1](x, adj, mask) + self.skip(x_in[:, :m])
+        return torch.relu(out) * self._slot_mask(mask)
+
+
+def _channels(
+    in_features: int, hidden_dim: int, features_dim: int, n_layers: int
+) -> list[tuple[int, int]]:
+    """(in, out) channels of each graph layer."""
+    if n_layers < 1:
+        raise ValueError(f"n_layers must be >= 1, got {n_layers}")
+    sizes = [in_features] + [hidden_dim] * (n_layers - 1) + [features_dim]
+    return list(zip(sizes[:-1], sizes[1:], strict=True))
+
+
+class GCNExtractor(_GraphExtractor):
+    """GCN on the dimension's (weighted or binary) adjacency.
+
+    Args:
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        features_dim: embedding size per CAV slot.
+        hidden_dim: width of the hidden graph layers.
+        n_layers: number of graph layers.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        dimension: str = "L",
+        features_dim: int = 64,
+        hidden_dim: int = 64,
+        n_layers: int = 1,
+    ) -> None:
+        in_features = observation_space[nodes_key(dimension)].shape[-1]
+        layers = [
+            RowGCNConv(i, o)
+            for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
+        ]
+        super().__init__(observation_space, dimension, features_dim, layers)
+
+
+class MGATExtractor(_GraphExtractor):
+    """Multi-head GAT (heads summed); edge weights only mark which edges exist.
+
+    Args:
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        features_dim: embedding size per CAV slot.
+        hidden_dim: width of the hidden graph layers.
+        n_layers: number of graph layers.
+        heads: number of attention heads K (Table III: 3).
+    """
+
+    weighted = False
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        dimension: str = "L",
+        features_dim: int = 64,
+        hidden_dim: int = 64,
+        n_layers: int = 1,
+        heads: int = 3,
+    ) -> None:
+        in_features = observation_space[nodes_key(dimension)].shape[-1]
+        layers = [
+            RowGATConv(i, o, heads=heads, weighted=self.weighted)
+            for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
+        ]
+        super().__init__(observation_space, dimension, features_dim, layers)
+
+
+class MLMGATExtractor(MGATExtractor):
+    """ML-MGAT: multi-head GAT whose logits are multiplied by the edge weights.
+
+    Same arguments as ``MGATExtractor``.
+    """
+
+    weighted = True

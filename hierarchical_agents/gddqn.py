@@ -1,0 +1,141 @@
+"""EG-GDDQN: ε-greedy dueling double graph DQN for one discrete dimension."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.utils import polyak_update
+from torch import Tensor
+
+from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.policies import DuelingQNetwork
+
+
+def double_dqn_target(
+    rewards: Tensor,
+    dones: Tensor,
+    next_q_online: Tensor,
+    next_q_target: Tensor,
+    gamma: float,
+) -> Tensor:
+    """TD target r + γ(1 − d)·Q_target(g', argmax_a Q_online(g', a)) (eq. "Lvalue").
+
+    Args:
+        rewards: [B].
+        dones: [B], 1 where the transition is terminal.
+        next_q_online: [B, A] online Q-values of the next observation.
+        next_q_target: [B, A] target Q-values of the next observation.
+        gamma: discount factor.
+
+    Returns:
+        [B] TD targets.
+    """
+    best = next_q_online.argmax(dim=-1, keepdim=True)
+    next_q = next_q_target.gather(-1, best).squeeze(-1)
+    return rewards + gamma * (1.0 - dones) * next_q
+
+
+class GDDQN:
+    """Dueling double DQN over per-slot embeddings, with a soft-updated target.
+
+    Args:
+        observation_space: the env's Dict observation space.
+        n_actions: discrete actions per CAV.
+        features_extractor_class: an extractor from ``extractors``.
+        features_extractor_kwargs: its keyword arguments (incl. ``dimension``).
+        net_arch: hidden widths of the value and advantage streams.
+        learning_rate: Adam learning rate.
+        gamma: discount factor per decision.
+        tau: soft update rate θ⁻ ← τθ + (1 − τ)θ⁻.
+        max_grad_norm: gradient clipping norm.
+        device: torch device.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        n_actions: int,
+        features_extractor_class: type[BaseFeaturesExtractor],
+        features_extractor_kwargs: dict[str, Any],
+        net_arch: list[int],
+        learning_rate: float,
+        gamma: float,
+        tau: float,
+        max_grad_norm: float = 10.0,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.n_actions = n_actions
+        self.gamma = gamma
+        self.tau = tau
+        self.max_grad_norm = max_grad_norm
+        self.device = torch.device(device)
+        self.q_net = DuelingQNetwork(
+            observation_space,
+            n_actions,
+            features_extractor_class,
+            features_extractor_kwargs,
+            net_arch,
+        ).to(self.device)
+        self.q_net_target = copy.deepcopy(self.q_net).requires_grad_(False)
+        self.optimizer = torch.optim.Adam(
+            self.q_net.parameters(), lr=learning_rate, foreach=True
+        )
+
+    @torch.no_grad()
+    def act(
+        self, obs: dict[str, Tensor], epsilon: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """ε-greedy action per CAV slot of a batch of one observation.
+
+        Returns:
+            [M] int64 action indices (each slot explores independently).
+        """
+        greedy = self.q_net(obs)[0].argmax(dim=-1).cpu().numpy()
+        if epsilon <= 0.0:
+            return greedy
+        explore = rng.random(greedy.shape[0]) < epsilon
+        random = rng.integers(0, self.n_actions, size=greedy.shape[0])
+        return np.where(explore, random, greedy)
+
+    def train_step(self, batch: GraphReplaySamples) -> float:
+        """One gradient step on a batch; returns the Huber TD loss."""
+        with torch.no_grad():
+            target = double_dqn_target(
+                batch.rewards,
+                batch.dones,
+                self.q_net(batch.next_observations, batch.slots),
+                self.q_net_target(batch.next_observations, batch.slots),
+                self.gamma,
+            )
+        q = self.q_net(batch.observations, batch.slots)
+        q = q.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
+        loss = F.smooth_l1_loss(q, target)
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        return float(loss.item())
+
+    def soft_update(self) -> None:
+        """Move the target network toward the online one by τ."""
+        polyak_update(self.q_net.parameters(), self.q_net_target.parameters(), self.tau)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks and optimizer state."""
+        return {
+            "q_net": self.q_net.state_dict(),
+            "q_net_target": self.q_net_target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what ``state_dict`` returned."""
+        self.q_net.load_state_dict(state["q_net"])
+        self.q_net_target.load_state_dict(state["q_net_target"])
+        self.optimizer.load_state_dict(state["optimizer"])

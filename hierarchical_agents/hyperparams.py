@@ -1,0 +1,133 @@
+"""Hyperparameters of each decision dimension, defaults from Table III.
+
+Step units: the lane-changing (L) dimension counts *L steps* (one per Δ = 5 env
+steps, Table III's 0.5 s time-step); the following (F) dimension and the flat
+D3QN count env steps (0.1 s). See docs/agents.md for how Table III's two
+"time-step of ... update" rows are read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+_T = TypeVar("_T")
+
+
+def from_mapping(cls: type[_T], values: _T | Mapping[str, Any] | None) -> _T:
+    """Build a hyperparameter dataclass from an instance, a mapping or None.
+
+    Raises:
+        ValueError: on an unknown key (the message lists the valid ones).
+    """
+    if values is None:
+        return cls()
+    if isinstance(values, cls):
+        return values
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(
+            f"unknown {cls.__name__} keys {unknown}; valid keys: {sorted(names)}"
+        )
+    return cls(**dict(values))
+
+
+@dataclass(frozen=True)
+class DQNHyperparams:
+    """EG-GDDQN (L dimension) and flat D3QN settings.
+
+    Attributes:
+        learning_rate: Adam learning rate (Table III: 0.00075).
+        buffer_size: replay snapshots kept.
+        batch_size: transitions per gradient step (Table III: 64).
+        gamma: discount per decision (Table III: 0.99).
+        tau: soft update rate (Table III: 0.01).
+        exploration_initial: ε_0 (Table III: 0.6).
+        exploration_final: ε_T (Table III: 0.02).
+        exploration_steps: T [dimension steps] (Table III: 140000).
+        learning_starts: steps before the first gradient step.
+        train_freq: steps between training calls (Table III's "time-step of
+            current network update": 100).
+        gradient_steps: gradient steps per training call.
+        target_update_interval: steps between soft target updates (Table III's
+            "time-step of target network update": 400).
+        net_arch: hidden widths of the value and advantage streams.
+        max_grad_norm: gradient clipping norm.
+    """
+
+    learning_rate: float = 7.5e-4
+    buffer_size: int = 100_000
+    batch_size: int = 64
+    gamma: float = 0.99
+    tau: float = 0.01
+    exploration_initial: float = 0.6
+    exploration_final: float = 0.02
+    exploration_steps: int = 140_000
+    learning_starts: int = 1_000
+    train_freq: int = 100
+    gradient_steps: int = 50
+    target_update_interval: int = 400
+    net_arch: tuple[int, ...] = (64,)
+    max_grad_norm: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "batch_size", "train_freq", "target_update_interval")
+        _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
+
+
+@dataclass(frozen=True)
+class DDPGHyperparams:
+    """EN-GDPG (F dimension) settings.
+
+    Attributes:
+        actor_learning_rate: Adam learning rate of the actor (Table III: 2.5e-5).
+        critic_learning_rate: Adam learning rate of the critic (Table III: 1e-4).
+        buffer_size: replay snapshots kept.
+        batch_size: transitions per gradient step (Table III: 64).
+        gamma: discount per env step (Table III: 0.99).
+        tau: soft update rate (Table III: 0.005).
+        noise_initial: σ_0 in normalised action units, 1 = half the range
+            a_acc − a_dec (Table III: 0.5).
+        noise_final: σ_T (Table III: 0.05).
+        noise_steps: T [env steps] (Table III: 700000).
+        learning_starts: env steps before the first gradient step.
+        train_freq: env steps between training calls (Table III: 200).
+        gradient_steps: gradient steps (critic + actor) per training call.
+        target_update_interval: env steps between soft target updates (Table
+            III: 800).
+        actor_net_arch: hidden widths of the actor head.
+        critic_net_arch: hidden widths of the critic head (wider, §IV-C).
+        critic_features_dim: width of the critic's extractor (the actor's is
+            the extractor's ``features_dim``).
+    """
+
+    actor_learning_rate: float = 2.5e-5
+    critic_learning_rate: float = 1e-4
+    buffer_size: int = 100_000
+    batch_size: int = 64
+    gamma: float = 0.99
+    tau: float = 0.005
+    noise_initial: float = 0.5
+    noise_final: float = 0.05
+    noise_steps: int = 700_000
+    learning_starts: int = 5_000
+    train_freq: int = 200
+    gradient_steps: int = 50
+    target_update_interval: int = 800
+    actor_net_arch: tuple[int, ...] = (64, 64)
+    critic_net_arch: tuple[int, ...] = (256, 256)
+    critic_features_dim: int = 128
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "batch_size", "train_freq", "target_update_interval")
+        _check_positive(self, "buffer_size", "noise_steps", "gradient_steps")
+
+
+def _check_positive(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if value < 1:
+            raise ValueError(f"{type(obj).__name__}.{name} must be >= 1, got {value}")

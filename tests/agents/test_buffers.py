@@ -1,0 +1,49 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fake_ramp_env import FakeRampEnv
+
+from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
+
+
+def test_buffer__per_slot_next_snapshots_and_only_cav_rows() -> None:
+    env = FakeRampEnv()
+    buf = GraphReplayBuffer(8, env.observation_space, "L", discrete=True)
+    obs, _ = env.reset(seed=0)
+    a, b, c = (buf.add_observation(obs) for _ in range(3))
+    buf.add_transitions(a, np.array([True, True]), [1, 2], [0.5, 1.5], [0, 1], [b, c])
+    assert len(buf) == 2
+    assert buf.adj.shape == (8, env.m, env.n)
+    s = buf.sample(64, np.random.default_rng(0))
+    assert s.observations["adj_L"].shape == (64, env.m, env.n)
+    slot0 = s.slots == 0
+    assert set(s.actions[slot0].tolist()) <= {1}
+    assert set(s.rewards[~slot0].tolist()) <= {1.5}
+    assert set(s.dones[~slot0].tolist()) <= {1.0}
+
+
+def test_buffer__overwritten_snapshot_drops_its_transitions() -> None:
+    env = FakeRampEnv()
+    buf = GraphReplayBuffer(2, env.observation_space, "F", discrete=False)
+    obs, _ = env.reset(seed=0)
+    i = buf.add_observation(obs)
+    buf.add_transitions(i, np.array([True, False]), [0.1, 0], [1, 0], [0, 0], i + 1)
+    buf.add_observation(obs)
+    assert len(buf) == 1
+    buf.add_observation(obs)  # wraps over snapshot i
+    assert len(buf) == 0
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(4, np.random.default_rng(0))
+
+
+def test_step_writer__completes_a_step_with_the_next_snapshot() -> None:
+    env = FakeRampEnv()
+    buf = GraphReplayBuffer(8, env.observation_space, "F", discrete=False)
+    writer = StepWriter(buf)
+    obs, _ = env.reset(seed=0)
+    i = writer.observe(obs)
+    writer.step(i, np.array([True, False]), np.zeros(2), np.ones(2), np.zeros(2))
+    assert len(buf) == 0
+    j = writer.observe(obs)
+    assert len(buf) == 1 and buf.next_index[i, 0] == j

@@ -1,0 +1,70 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import fast_pah_kwargs
+from fake_ramp_env import FakeRampEnv
+
+import hierarchical_agents as ha
+
+
+def test_pah__one_lane_transition_per_decision_with_all_reward(env) -> None:
+    # No training, so the buffers hold exactly one episode (30 steps).
+    model = ha.PAH(
+        env,
+        ha.MLPExtractor,
+        lane={"learning_starts": 10**6},
+        follow={"learning_starts": 10**6},
+        seed=0,
+    )
+    model.learn(30, progress_bar=False)
+    buf = model.lane_buffer
+    # slot 0: decisions at 0, 5, .., 25 → 6 transitions, the last bootstrapped
+    # at the time limit; slot 1: appears at 3, decides at 3, 8, 13, 18 and
+    # exits at 20 → 4 transitions, the last terminal.
+    assert buf.valid[:, 0].sum() == 6 and buf.valid[:, 1].sum() == 4
+    assert buf.dones[buf.valid[:, 0], 0].sum() == 0
+    assert buf.dones[buf.valid[:, 1], 1].sum() == 1
+    env_total = model.ep_info_buffer[-1]["ep_reward_L"]
+    assert buf.rewards[buf.valid].sum() == pytest.approx(env_total)
+    # F: one transition per present slot and step (30 + 17).
+    assert len(model.follow_buffer) == 30 + 17
+
+
+def test_pah__f_sees_the_fresh_lane_command_on_decision_steps(env) -> None:
+    model = ha.PAH(
+        env,
+        ha.MLPExtractor,
+        lane={"learning_starts": 10**6},
+        follow={"learning_starts": 10**6},
+        seed=1,
+    )
+    model.learn(30, progress_bar=False)
+    lane, follow = model.lane_buffer, model.follow_buffer
+    # slot 0 decides at steps 0, 5, ...; F snapshot k is step k's observation.
+    for k in range(0, 30, 5):
+        idx = np.flatnonzero(lane.valid[:, 0])[k // 5]
+        command = lane.actions[idx, 0]
+        assert follow.nodes[k, 0, env.lane_column] == command - 1.0
+
+
+def test_make_algorithm__names_configs_and_errors(env) -> None:
+    assert ha.algorithm_env_config("PAH-GAT") == {"graph": "basic"}
+    assert ha.algorithm_env_config("PAH-MLGAT") == {"graph": "multilevel"}
+    model = ha.make_algorithm("PAH-MLGCN", env, seed=0)
+    assert isinstance(model.lane_agent.q_net.features_extractor, ha.GCNExtractor)
+    assert isinstance(ha.make_algorithm("D3QN", env, seed=0), ha.D3QN)
+    with pytest.raises(ValueError, match="PAH-MLGAT"):
+        ha.make_algorithm("PAH-XYZ", env)
+    with pytest.raises(ValueError, match="graph='basic'"):
+        ha.make_algorithm("PAH-GCN", env)
+    with pytest.raises(ValueError, match="valid keys"):
+        ha.make_algorithm("PAH-DNN", env, lane={"lr": 1.0})
+
+
+def test_pah__works_on_basic_graphs_without_a_lane_feature() -> None:
+    env = FakeRampEnv(graph="basic")
+    model = ha.make_algorithm("PAH-GAT", env, seed=0, **fast_pah_kwargs())
+    model.learn(150, progress_bar=False)
+    action, _ = model.predict(env.reset(seed=3)[0])
+    assert action["lane"].shape == (env.m,) and action["accel"].shape == (env.m,)

@@ -1,0 +1,93 @@
+from __future__ import annotations
+
+import numpy as np
+import torch
+from conftest import SMALL_NETS, fast_pah_kwargs
+from fake_ramp_env import FakeRampEnv
+from stable_baselines3.common.callbacks import CheckpointCallback
+
+import hierarchical_agents as ha
+
+
+def params(model: ha.PAH) -> list[torch.Tensor]:
+    nets = [model.lane_agent.q_net, model.follow_agent.actor, model.follow_agent.critic]
+    return [p.detach().clone() for net in nets for p in net.parameters()]
+
+
+def test_save_load__identical_predictions(tmp_path) -> None:
+    env = FakeRampEnv()
+    model = ha.make_algorithm("PAH-MLGAT", env, seed=0, **fast_pah_kwargs())
+    model.learn(200, progress_bar=False)
+    model.save(tmp_path / "model")
+    loaded = ha.PAH.load(tmp_path / "model", env=FakeRampEnv())
+    assert loaded.num_timesteps == 200
+    assert loaded.lane_params == model.lane_params
+    obs, _ = env.reset(seed=7)
+    state_a = state_b = None
+    for _ in range(6):
+        a, state_a = model.predict(obs, state_a)
+        b, state_b = loaded.predict(obs, state_b)
+        np.testing.assert_array_equal(a["lane"], b["lane"])
+        np.testing.assert_array_equal(a["accel"], b["accel"])
+        obs, *_ = env.step(a)
+
+
+def test_save_load__d3qn_and_generic_loader(tmp_path) -> None:
+    env = FakeRampEnv()
+    model = ha.make_algorithm("D3QN", env, seed=0, features_extractor_kwargs=SMALL_NETS)
+    model.learn(50, progress_bar=False)
+    model.save(tmp_path / "d3qn.tmp")  # a suffix is kept (atomic writes)
+    loaded = ha.load_algorithm(str(tmp_path / "d3qn.tmp"))
+    obs, _ = env.reset(seed=1)
+    np.testing.assert_array_equal(
+        model.predict(obs)[0]["accel"], loaded.predict(obs)[0]["accel"]
+    )
+
+
+def test_training__same_seed_gives_identical_parameters() -> None:
+    runs = []
+    for _ in range(2):
+        model = ha.make_algorithm(
+            "PAH-MLGAT", FakeRampEnv(), seed=3, **fast_pah_kwargs()
+        )
+        model.learn(300, progress_bar=False)
+        runs.append(params(model))
+    for a, b in zip(*runs, strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_checkpoint_callback__saves_model_and_buffers_and_training_resumes(
+    tmp_path,
+) -> None:
+    env = FakeRampEnv()
+    model = ha.make_algorithm("PAH-DNN", env, seed=0, **fast_pah_kwargs())
+    ckpt = CheckpointCallback(
+        60, str(tmp_path), name_prefix="pah", save_replay_buffer=True
+    )
+    model.learn(120, callback=ckpt, progress_bar=False)
+    assert (tmp_path / "pah_120_steps.zip").exists()
+    assert (tmp_path / "pah_replay_buffer_120_steps.pkl").exists()
+    resumed = ha.PAH.load(tmp_path / "pah_120_steps.zip", env=FakeRampEnv())
+    resumed.load_replay_buffer(tmp_path / "pah_replay_buffer_120_steps.pkl")
+    assert len(resumed.follow_buffer) == len(model.follow_buffer)
+    resumed.learn(60, progress_bar=False, reset_num_timesteps=False)
+    assert resumed.num_timesteps == 180
+
+
+def test_learn__logs_to_csv_with_sb3_logger(tmp_path) -> None:
+    from stable_baselines3.common.logger import configure
+
+    model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(300, progress_bar=True)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0]
+    for key in (
+        "rollout/ep_reward_L",
+        "rollout/ep_reward_F",
+        "rollout/epsilon_L",
+        "rollout/sigma_F",
+        "train/loss_L",
+        "train/critic_loss_F",
+        "episode/success_rate",
+    ):
+        assert key in header

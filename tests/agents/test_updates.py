@@ -1,0 +1,86 @@
+from __future__ import annotations
+
+import numpy as np
+import torch
+from conftest import SMALL_NETS
+from fake_ramp_env import FakeRampEnv
+from torch import nn
+
+from hierarchical_agents import GDPG, MLPExtractor
+from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.gddqn import double_dqn_target
+from hierarchical_agents.gdpg import ddpg_critic_target
+from hierarchical_agents.policies import dueling
+
+
+def test_dueling__q_is_v_plus_centred_advantage() -> None:
+    v = torch.tensor([[2.0], [-1.0]])
+    a = torch.tensor([[1.0, 2.0, 6.0], [0.0, 0.0, 3.0]])
+    q = dueling(v, a)
+    torch.testing.assert_close(q, torch.tensor([[0.0, 1.0, 5.0], [-2.0, -2.0, 1.0]]))
+    torch.testing.assert_close(q.mean(-1, keepdim=True), v)
+
+
+def test_double_dqn_target__online_argmax_target_evaluation() -> None:
+    online = torch.tensor([[1.0, 3.0, 2.0], [5.0, 0.0, 1.0]])
+    target = torch.tensor([[10.0, 20.0, 30.0], [7.0, 8.0, 9.0]])
+    y = double_dqn_target(
+        torch.tensor([1.0, 1.0]), torch.tensor([0.0, 1.0]), online, target, 0.5
+    )
+    # row 0: online picks action 1 → target 20 (not max 30); row 1: terminal.
+    torch.testing.assert_close(y, torch.tensor([11.0, 1.0]))
+
+
+def test_ddpg_critic_target__bootstraps_unless_done() -> None:
+    y = ddpg_critic_target(
+        torch.tensor([1.0, 2.0]),
+        torch.tensor([0.0, 1.0]),
+        torch.tensor([4.0, 4.0]),
+        0.9,
+    )
+    torch.testing.assert_close(y, torch.tensor([4.6, 2.0]))
+
+
+class PeakAt(nn.Module):
+    """Critic head with Q = −(a − peak)², keeping the graph to its input."""
+
+    def __init__(self, peak: float) -> None:
+        super().__init__()
+        self.peak = peak
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return -((z[..., -1:] - self.peak) ** 2) + 0.0 * z[..., :1]
+
+
+def test_ddpg_actor_step__moves_action_up_the_critic() -> None:
+    torch.manual_seed(0)
+    env = FakeRampEnv()
+    space = env.observation_space
+    agent = GDPG(
+        space,
+        MLPExtractor,
+        {"dimension": "F", **SMALL_NETS},
+        {"dimension": "F", **SMALL_NETS},
+        [32],
+        [32],
+        1e-2,
+        1e-3,
+        0.9,
+        0.01,
+    )
+    agent.critic.head = PeakAt(0.3)
+    obs, _ = env.reset(seed=0)
+    one = {k: torch.as_tensor(np.asarray(obs[k], np.float32))[None] for k in obs}
+    batch = GraphReplaySamples(
+        observations=one,
+        slots=torch.tensor([0]),
+        actions=torch.tensor([0.0]),
+        next_observations=one,
+        rewards=torch.tensor([0.0]),
+        dones=torch.tensor([1.0]),
+    )
+    before = abs(agent.actor(one)[0, 0].item() - 0.3)
+    for _ in range(30):
+        agent.train_step(batch)
+    after = abs(agent.actor(one)[0, 0].item() - 0.3)
+    assert after < before / 2

@@ -1,0 +1,138 @@
+"""The benchmark end to end through its command line, at a tiny budget."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = [
+    "--profile",
+    "smoke",
+    "--algos",
+    "PAH-DNN",
+    "PAH-MLGAT",
+    "D3QN",
+    "--train-episodes",
+    "1",
+    "--test-episodes",
+    "2",
+    "--workers",
+    "1",
+    "--env",
+    "episode_seconds=25",
+    "--env",
+    "cav_spawn_window=5",
+]
+
+
+def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "run_baselines.py"),
+            *TINY,
+            "--out",
+            str(out),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+    )
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    return out, _run(out, "--set", "D3QN:dqn.batch_size=0")
+
+
+def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
+    out, proc = first_run
+    with open(out / "table_iv.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["algorithm"] for r in rows] == ["PAH-DNN", "PAH-MLGAT", "Imp."]
+    for metric in (
+        "success_rate",
+        "n_braking",
+        "travel_time",
+        "energy",
+        "reward_L",
+        "reward_F",
+    ):
+        for stat in ("mean", "std"):
+            values = [
+                float(r[f"{metric}_{stat}"]) for r in rows if r["algorithm"] != "Imp."
+            ]
+            assert np.isfinite(values).all()
+    markdown = (out / "table_iv.md").read_text()
+    assert "| PAH-MLGAT |" in markdown and "| Imp. |" in markdown
+    assert "p_success" in proc.stdout  # the table is printed
+
+
+def test_smoke__figures_are_valid_pngs(first_run):
+    out, _ = first_run
+    for name in ("training_curves", "trajectories_3d", "trajectories_lanes"):
+        data = (out / f"{name}.png").read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_failing_cell__is_reported_while_the_others_finish(first_run):
+    out, proc = first_run
+    assert proc.returncode == 1
+    assert "FAILED D3QN seed 0" in proc.stderr
+    assert "batch_size" in proc.stderr
+    assert (out / "cells" / "D3QN" / "seed_0" / "error.txt").exists()
+    for name in ("PAH-DNN", "PAH-MLGAT"):
+        assert (out / "cells" / name / "seed_0" / "result.json").exists()
+
+
+def test_second_invocation__skips_finished_cells_and_retries_the_failed(first_run):
+    out, _ = first_run
+    model = out / "cells" / "PAH-DNN" / "seed_0" / "model.zip"
+    stamp = model.stat().st_mtime_ns
+    proc = _run(out)
+    assert proc.returncode == 0, proc.stderr
+    assert model.stat().st_mtime_ns == stamp  # not retrained
+    assert (out / "cells" / "D3QN" / "seed_0" / "result.json").exists()
+    assert not (out / "cells" / "D3QN" / "seed_0" / "error.txt").exists()
+
+
+def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
+    from hierarchical_agents.benchmark.cell import CellSpec, read_csv, run_cell
+
+    spec = CellSpec(
+        algorithm="PAH-DNN",
+        seed=3,
+        out_dir=str(tmp_path),
+        train_episodes=2,
+        test_episodes=1,
+        checkpoint_every=1,
+        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+    )
+    first = run_cell(spec.__class__(**{**spec.__dict__, "train_episodes": 1}))
+    assert first.status == "done"
+    # Pretend the 2-episode run was killed after its first checkpoint: put
+    # the 1-episode state back as a checkpoint and drop the result.
+    folder = spec.folder
+    (folder / "model.zip").rename(folder / "checkpoint.zip")
+    (folder / "result.json").unlink()
+    from hierarchical_agents.benchmark.cell import make_env
+    from hierarchical_agents.registry import load_algorithm
+
+    load_algorithm(
+        str(folder / "checkpoint.zip"), env=make_env(spec)
+    ).save_replay_buffer(folder / "replay.pkl")
+    (folder / "train_state.json").write_text('{"seconds": 1.0}')
+    second = run_cell(spec)
+    assert second.status == "done", second.error
+    assert second.resumed_from == 1
+    assert second.train_episodes == 2
+    assert len(read_csv(folder / "train_episodes.csv")) == 2
