@@ -129,7 +129,7 @@ class ScriptedDriver:
         """
         s, m = sim.state, sim.n_cavs
         ego = np.arange(m)
-        front, rear = sim.occupancy.neighbours(s.x[:m], lane)
+        front, rear = sim.occupancy.neighbours(s.x[:m], lane, exclude=ego)
         target_speed = self._target_speeds(sim)
         acc = follower_acceleration
         rear_a = acc(self.driver, s.x, s.speed, target_speed, rear, ego)
@@ -153,8 +153,8 @@ class ScriptedDriver:
         ego = np.arange(m)
         target_speed = self._target_speeds(sim, boost)
         occ = sim.occupancy
-        front_now, _ = occ.neighbours(s.x[:m], s.lane[:m])
-        front_next, _ = occ.neighbours(s.x[:m], s.target_lane[:m])
+        front_now, _ = occ.neighbours(s.x[:m], s.lane[:m], exclude=ego)
+        front_next, _ = occ.neighbours(s.x[:m], s.target_lane[:m], exclude=ego)
         acc = follower_acceleration
         a = np.minimum(
             acc(self.driver, s.x, s.speed, target_speed, ego, front_now),

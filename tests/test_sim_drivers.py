@@ -72,8 +72,8 @@ def _our_mobil(xs, lanes, speeds, targets, ego: int, new_lane: int) -> bool:
     s.speed[:] = speeds
     occ = LaneOccupancy.of(s)
     e = np.array([ego])
-    old_front, old_rear = occ.neighbours(s.x[e], s.lane[e])
-    new_front, new_rear = occ.neighbours(s.x[e], np.array([new_lane]))
+    old_front, old_rear = occ.neighbours(s.x[e], s.lane[e], exclude=e)
+    new_front, new_rear = occ.neighbours(s.x[e], np.array([new_lane]), exclude=e)
     followers, leaders = mobil_pairs(e, old_front, old_rear, new_front, new_rear)
     p = DriverParams()
     a = follower_acceleration(p, s.x, s.speed, np.asarray(targets), followers, leaders)
@@ -130,3 +130,17 @@ def test_mobil__agrees_with_highway_env_on_random_cases():
         args = (xs, lanes, speeds, targets, ego, new_lane)
         agree += _our_mobil(*args) == _highway_env_mobil(*args)
     assert agree == 200
+
+
+def test_neighbours__a_vehicle_beside_at_the_same_position_is_seen():
+    # Two HVs entering adjacent lanes in the same step sit at x = 0 both: each
+    # must see the other (as ahead) when looking at the other's lane.
+    s = TrafficState.empty(3, 0)
+    s.active[:] = True
+    s.x[:] = [0.0, 0.0, 30.0]
+    s.lane[:] = s.target_lane[:] = [0, 1, 0]
+    occ = LaneOccupancy.of(s)
+    front, rear = occ.neighbours(s.x[:2], np.array([1, 0]), exclude=np.arange(2))
+    assert front.tolist() == [1, 0]
+    own_front, own_rear = occ.neighbours(s.x[:1], s.lane[:1], exclude=np.arange(1))
+    assert own_front.tolist() == [2] and own_rear.tolist() == [-1]

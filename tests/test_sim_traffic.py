@@ -271,3 +271,14 @@ def test_step_after_the_episode__raises():
         sim.step(np.zeros(1), KEEP)
     with pytest.raises(ValueError, match="reset"):
         sim.step(np.zeros(1), KEEP)
+
+
+def test_hv_hv_overlap__is_counted():
+    # The counter the collision checks rely on must be able to fail.
+    sim = RampSimulator(EMPTY)
+    sim.reset(0)
+    sim.add_vehicle(SLOW_LANE, 500.0, 10.0)
+    sim.add_vehicle(SLOW_LANE, 502.0, 10.0)
+    report = sim.step(np.zeros(1), KEEP)
+    assert report.hv_collisions == 1
+    assert sim.hv_collisions == 1

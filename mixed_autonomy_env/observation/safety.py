@@ -155,7 +155,8 @@ def neighbour_slots(
     x = state.x
     ref = state.reference_lane
     lanes = np.concatenate([ref, ref + 1, ref - 1])  # same, left, right
-    front, rear = occupancy.neighbours(np.tile(x, 3), lanes)
+    slots = np.arange(n)
+    front, rear = occupancy.neighbours(np.tile(x, 3), lanes, exclude=np.tile(slots, 3))
     found = np.concatenate([front, rear]).reshape(6, n)
     on_aux = np.tile(lanes == AUX_LANE, 2).reshape(6, n)
     ahead_of_diverge = x >= cfg.diverge_start

@@ -44,16 +44,18 @@ class LaneOccupancy:
         return cls(keys=keys[order], lanes=lanes[order], vehicles=vehicles[order])
 
     def neighbours(
-        self, x: np.ndarray, lanes: np.ndarray
+        self, x: np.ndarray, lanes: np.ndarray, exclude: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Nearest vehicle ahead of and behind each query point in a given lane.
 
-        A vehicle exactly at the query position is neither (so a vehicle never
-        finds itself).
+        Another vehicle at exactly the query position counts as ahead (its
+        bodies overlap the query's: a collision to see, not to hide).
 
         Args:
             x: Query positions [m], shape [Q].
             lanes: Lane to search for each query, shape [Q].
+            exclude: Slot each query must not find (the querying vehicle
+                itself), -1 for none; shape [Q]. None excludes nobody.
 
         Returns:
             ``(front, rear)``: slots of the leader and follower, -1 where none.
@@ -64,8 +66,11 @@ class LaneOccupancy:
         if n == 0:
             none = np.full(q.shape, -1, dtype=np.int64)
             return none, none.copy()
-        hi = np.searchsorted(self.keys, q, side="right")
-        lo = np.searchsorted(self.keys, q, side="left") - 1
+        hi = np.searchsorted(self.keys, q, side="left")  # first key >= q
+        lo = hi - 1  # last key < q
+        if exclude is not None:
+            # The querying vehicle sits at its own key: step over it.
+            hi += (hi < n) & (self.vehicles[np.minimum(hi, n - 1)] == exclude)
         hi_c = np.minimum(hi, n - 1)
         lo_c = np.maximum(lo, 0)
         front_ok = (hi < n) & (self.lanes[hi_c] == lanes)

@@ -51,7 +51,8 @@ class StepReport:
         appeared: The CAV entered the road this step.
         finished: Its outcome became final this step.
         outcome: :class:`Outcome` codes after the step.
-        hv_collisions: HV-HV body overlaps found this step (always a bug).
+        hv_collisions: HV-HV body overlaps found this step (always a bug;
+            ``RampSimulator.hv_collisions`` sums them over the episode).
     """
 
     energy: np.ndarray
@@ -282,6 +283,7 @@ class RampSimulator:
         self.step_count += 1
         previous = self.outcome.copy()
         collisions, occ = self._resolve_outcomes()
+        self.hv_collisions += collisions
         changed = self._inflow(occ)
         appeared = self._spawn_cavs(occ)
         if changed or appeared.any():
@@ -383,6 +385,7 @@ class RampSimulator:
                     lane_e,
                 ]
             ),
+            exclude=np.concatenate([idx, idx, ego, ego, ego]),
         )
         ego2 = np.concatenate([ego, ego])
         old_front = np.concatenate([front[2 * n + 2 * k :]] * 2)
