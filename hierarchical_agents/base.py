@@ -179,8 +179,14 @@ class CAVAlgorithm(ABC):
         ]
 
     def accel_from_normalised(self, u: np.ndarray) -> np.ndarray:
-        """Map [-1, 1] to [a_dec, a_acc] [m/s²]."""
-        scaled = self.a_dec + (np.asarray(u) + 1.0) * 0.5 * (self.a_acc - self.a_dec)
+        """Map [-1, 0, 1] piecewise linearly to [a_dec, 0, a_acc] [m/s²].
+
+        Zero maps to zero (not to the middle of the asymmetric range, -1 m/s²
+        by default), so an untrained actor keeps its speed instead of braking
+        to a standstill; the map stays monotone and continuous.
+        """
+        u = np.asarray(u)
+        scaled = np.where(u < 0.0, -u * self.a_dec, u * self.a_acc)
         return scaled.astype(np.float32)
 
     def _record_loss(self, name: str, value: float) -> None:

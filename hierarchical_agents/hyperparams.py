@@ -89,8 +89,8 @@ class DDPGHyperparams:
         batch_size: transitions per gradient step (Table III: 64).
         gamma: discount per env step (Table III: 0.99).
         tau: soft update rate (Table III: 0.005).
-        noise_initial: σ_0 in normalised action units, 1 = half the range
-            a_acc − a_dec (Table III: 0.5).
+        noise_initial: σ_0 in normalised action units u ∈ [−1, 1], which map
+            to [a_dec, 0, a_acc] piecewise linearly (Table III: 0.5).
         noise_final: σ_T (Table III: 0.05).
         noise_steps: T [env steps] (Table III: 700000).
         learning_starts: env steps before the first gradient step.

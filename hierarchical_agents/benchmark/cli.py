@@ -22,7 +22,12 @@ from tqdm.auto import tqdm
 
 from hierarchical_agents.benchmark.backends import BACKENDS, default_workers, runner
 from hierarchical_agents.benchmark.cell import CellSpec
-from hierarchical_agents.benchmark.profiles import ALL_ALGORITHMS, PROFILES, get_profile
+from hierarchical_agents.benchmark.profiles import (
+    ALL_ALGORITHMS,
+    PROFILES,
+    exploration_overrides,
+    get_profile,
+)
 from hierarchical_agents.benchmark.report import write_report
 
 
@@ -134,7 +139,7 @@ def build_specs(args: argparse.Namespace) -> tuple[list[CellSpec], Path]:
         env_config = _merge(env_config, _nested(path, value))
     specs = []
     for algorithm in profile.algorithms:
-        overrides: dict[str, Any] = {}
+        overrides = exploration_overrides(algorithm, profile)
         for target, path, value in sets:
             if target in (None, algorithm):
                 overrides = _merge(overrides, _nested(path, value))

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
+from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
 from hierarchical_agents.registry import ALGORITHMS
+
+PAPER_EPISODES = 1000
+"""Table III's training length, which its exploration schedules are sized for."""
 
 ALL_ALGORITHMS = tuple(ALGORITHMS)
 """Table II's six algorithms, in its order."""
@@ -22,9 +26,10 @@ class Profile:
         train_episodes: Training episodes per cell.
         test_episodes: Greedy test episodes per trained model (the paper: 10).
         checkpoint_every: Save a resumable checkpoint every this many episodes.
-        overrides: Constructor overrides applied to every algorithm (e.g.
-            smaller warm-up phases for short budgets), by algorithm class:
-            ``{"PAH": {...}, "D3QN": {...}}``.
+        scale_exploration: Shrink Table III's exploration lengths (ε and σ
+            decay steps) by ``train_episodes / 1000``, so that exploration
+            takes the same share of a shorter run as of the paper's; off for
+            the paper profile, which uses Table III as it is.
     """
 
     name: str
@@ -33,7 +38,7 @@ class Profile:
     train_episodes: int
     test_episodes: int = 10
     checkpoint_every: int = 10
-    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    scale_exploration: bool = True
 
     def with_changes(self, **changes: Any) -> Profile:
         """A copy with some fields replaced (validated like the original)."""
@@ -90,3 +95,21 @@ def get_profile(name: str) -> Profile:
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; valid: {list(PROFILES)}")
     return PROFILES[name]
+
+
+def exploration_overrides(algorithm: str, profile: Profile) -> dict[str, Any]:
+    """Constructor overrides that scale the exploration schedules to the budget.
+
+    Returns ``{}`` when the profile does not scale exploration.
+    """
+    if not profile.scale_exploration:
+        return {}
+    fraction = min(1.0, profile.train_episodes / PAPER_EPISODES)
+    lane_steps = max(1, round(DQNHyperparams().exploration_steps * fraction))
+    if algorithm == "D3QN":
+        return {"dqn": {"exploration_steps": lane_steps}}
+    noise_steps = max(1, round(DDPGHyperparams().noise_steps * fraction))
+    return {
+        "lane": {"exploration_steps": lane_steps},
+        "follow": {"noise_steps": noise_steps},
+    }

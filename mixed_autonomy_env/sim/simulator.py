@@ -38,6 +38,8 @@ from mixed_autonomy_env.sim.state import Outcome, TrafficState
 LANE_LEFT, LANE_KEEP, LANE_RIGHT = -1, 0, 1
 """The paper's lane commands a_L: left (toward the fast lane), keep, right."""
 
+MOBIL_PERIOD = 0.5  # [s] grid of the HVs' lane-change decisions
+
 
 @dataclass(frozen=True)
 class StepReport:
@@ -86,6 +88,7 @@ class RampSimulator:
         self.n_cavs = self.cfg.n_cavs
         self._lane_speeds = np.asarray(self.cfg.hv_lane_speeds, dtype=float)
         self._arrival_rates = np.asarray(self.cfg.hv_flows, dtype=float) / 3600.0
+        self._mobil_stride = max(1, round(MOBIL_PERIOD / self.cfg.dt))
         self.rng = np.random.default_rng()
         self.reset()
 
@@ -360,6 +363,9 @@ class RampSimulator:
         Both need the same kind of look-up, so they share one neighbour query
         and one batched IDM evaluation. An HV that starts a lane change here
         follows the leaders of both lanes from the next step on (0.1 s later).
+        MOBIL runs on a grid of :data:`MOBIL_PERIOD` seconds: an HV whose
+        decision timer (highway-env's ``LANE_CHANGE_DELAY``) has run out
+        decides at the next grid step, which keeps the per-step cost low.
 
         Returns:
             IDM acceleration per slot [m/s^2] (CAV entries are overwritten).
@@ -368,47 +374,52 @@ class RampSimulator:
         s.lc_timer[m:] += cfg.dt
         target_speed = np.minimum(s.desired_speed, cfg.speed_limit)
         idx = np.flatnonzero(s.active)
-        due = s.active & ~s.is_cav & ~s.changing & (s.lc_timer >= p.lane_change_delay)
-        s.lc_timer[due] = 0.0
-        ego = np.flatnonzero(due & (s.speed >= 1.0))
-        n, k = len(idx), len(ego)
+        changing = idx[s.changing[idx]]  # they also follow their target lane
+        if self.step_count % self._mobil_stride == 0:
+            due = s.active & ~s.is_cav & ~s.changing
+            due &= s.lc_timer >= p.lane_change_delay
+            s.lc_timer[due] = 0.0
+            ego = np.flatnonzero(due & (s.speed >= 1.0))
+        else:
+            ego = idx[:0]
+        n, c, k = len(idx), len(changing), len(ego)
         lane_e = s.lane[ego]
         cand = np.concatenate([lane_e + 1, lane_e - 1])  # fast side, slow side
         x_e = s.x[ego]
         front, rear = occ.neighbours(
-            np.concatenate([s.x[idx], s.x[idx], x_e, x_e, x_e]),
+            np.concatenate([s.x[idx], s.x[changing], x_e, x_e, x_e]),
             np.concatenate(
                 [
                     s.lane[idx],
-                    s.target_lane[idx],
+                    s.target_lane[changing],
                     np.minimum(np.maximum(cand, SLOW_LANE), FAST_LANE),
                     lane_e,
                 ]
             ),
-            exclude=np.concatenate([idx, idx, ego, ego, ego]),
+            exclude=np.concatenate([idx, changing, ego, ego, ego]),
         )
+        own = n + c  # queries of the IDM part; MOBIL's follow
         ego2 = np.concatenate([ego, ego])
-        old_front = np.concatenate([front[2 * n + 2 * k :]] * 2)
-        old_rear = np.concatenate([rear[2 * n + 2 * k :]] * 2)
         pair_f, pair_l = mobil_pairs(
             ego2,
-            old_front,
-            old_rear,
-            front[2 * n : 2 * n + 2 * k],
-            rear[2 * n : 2 * n + 2 * k],
+            np.concatenate([front[own + 2 * k :]] * 2),
+            np.concatenate([rear[own + 2 * k :]] * 2),
+            front[own : own + 2 * k],
+            rear[own : own + 2 * k],
         )
         a = follower_acceleration(
             p,
             s.x,
             s.speed,
             target_speed,
-            np.concatenate([idx, idx, pair_f]),
-            np.concatenate([front[: 2 * n], pair_l]),
+            np.concatenate([idx, changing, pair_f]),
+            np.concatenate([front[:own], pair_l]),
         )
         acc = np.zeros(len(s.x))
-        acc[idx] = np.minimum(a[:n], a[n : 2 * n])
+        acc[idx] = a[:n]
+        acc[changing] = np.minimum(acc[changing], a[n:own])
         if k:
-            self._start_hv_lane_changes(ego, cand, a[2 * n :])
+            self._start_hv_lane_changes(ego, cand, a[own:])
         return np.minimum(np.maximum(acc, -p.acc_max), p.acc_max)
 
     def _start_hv_lane_changes(
