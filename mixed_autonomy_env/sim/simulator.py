@@ -119,6 +119,7 @@ class RampSimulator:
         self._trajectory: list[np.ndarray] = []
         self._draw_arrivals()
         self._prefill()
+        self._pending = bool(self.pending_insertions.any())
         self._spawn_cavs()
         self.occupancy = LaneOccupancy.of(self.state)
         self._record()
@@ -146,6 +147,7 @@ class RampSimulator:
         for lane, t in enumerate(times):
             self._arrival_times[lane, : len(t)] = t
         self._next_arrival = np.zeros(N_MAIN_LANES, dtype=np.int64)
+        self._next_due = float(self._arrival_times[:, 0].min())
 
     def _prefill(self) -> None:
         """Place HVs on each main lane at the inflow's density, safely spaced."""
@@ -496,8 +498,9 @@ class RampSimulator:
         """
         cfg, s, m = self.cfg, self.state, self.n_cavs
         gone = s.active & ~s.is_cav & (s.x >= cfg.road_length)
-        s.active[gone] = False
-        s.uid[gone] = -1
+        if gone.any():
+            s.active[gone] = False
+            s.uid[gone] = -1
 
         occ = LaneOccupancy.of(s)
         rear, front = occ.overlapping_pairs(s.x, cfg.vehicle_length)
@@ -542,13 +545,17 @@ class RampSimulator:
         Returns:
             Whether any HV entered.
         """
-        due = self._arrival_times[np.arange(N_MAIN_LANES), self._next_arrival]
+        if self.time < self._next_due and not self._pending:
+            return False  # the common case: nobody arrives, nobody waits
+        lanes = np.arange(N_MAIN_LANES)
+        due = self._arrival_times[lanes, self._next_arrival]
         arrivals = np.zeros(N_MAIN_LANES, dtype=np.int64)
         while (due <= self.time).any():  # rarely more than one pass
             come = due <= self.time
             arrivals += come
             self._next_arrival += come
-            due = self._arrival_times[np.arange(N_MAIN_LANES), self._next_arrival]
+            due = self._arrival_times[lanes, self._next_arrival]
+        self._next_due = float(due.min())
         self.arrivals += arrivals
         self.pending_insertions += arrivals
         entered = False
@@ -562,6 +569,7 @@ class RampSimulator:
                 entered = True
         waiting = np.minimum(arrivals, self.pending_insertions)
         self.deferred_insertions += int(waiting.sum())
+        self._pending = bool(self.pending_insertions.any())
         return entered
 
     def _entry_clear(self, occ: LaneOccupancy, lane: int, speed: float) -> bool:
