@@ -63,7 +63,7 @@ PROFILES: dict[str, Profile] = {
         "smoke",
         ALL_ALGORITHMS,
         seeds=(0,),
-        train_episodes=2,
+        train_episodes=5,
         test_episodes=10,
         checkpoint_every=1,
     ),
@@ -71,15 +71,16 @@ PROFILES: dict[str, Profile] = {
         "quick",
         ALL_ALGORITHMS,
         seeds=(0, 1, 2),
-        train_episodes=60,
+        train_episodes=150,
         checkpoint_every=10,
     ),
     "paper": Profile(
         "paper",
         ALL_ALGORITHMS,
         seeds=(0, 1, 2, 3, 4),
-        train_episodes=1000,
+        train_episodes=PAPER_EPISODES,
         checkpoint_every=25,
+        scale_exploration=False,
     ),
 }
 """``smoke``: every algorithm once, minutes; ``quick``: 3 seeds, hours;
