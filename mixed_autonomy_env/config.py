@@ -51,12 +51,7 @@ class GraphConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            if not (ok and math.isfinite(value) and value > 0.0):
-                raise ValueError(
-                    f"{f.name}={value!r} is out of range: allowed a finite number > 0"
-                )
+            _check_float(self, f.name, 0.0, math.inf, strict=True)
 
 
 @dataclass(frozen=True)
@@ -126,21 +121,12 @@ class RewardConfig:
     def __post_init__(self) -> None:
         positive = {"fast_lane_zone", "slow_lane_zone", "lane_change_window"}
         for f in fields(self):
-            if f.name == "lane_speed_ranges":
-                continue
-            value = getattr(self, f.name)
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            ok = ok and math.isfinite(value)
             if f.name in ("c1", "c2"):
-                ok, allowed = ok and value > 1.0, "a finite number > 1"
+                _check_float(self, f.name, 1.0, math.inf, strict=True)
             elif f.name in positive:
-                ok, allowed = ok and value > 0.0, "a finite number > 0"
-            else:
-                ok, allowed = ok and value >= 0.0, "a finite number ≥ 0"
-            if not ok:
-                raise ValueError(
-                    f"{f.name}={value!r} is out of range: allowed {allowed}"
-                )
+                _check_float(self, f.name, 0.0, math.inf, strict=True)
+            elif f.name != "lane_speed_ranges":
+                _check_float(self, f.name, 0.0, math.inf)
         object.__setattr__(
             self, "lane_speed_ranges", _check_ranges(self.lane_speed_ranges)
         )
