@@ -229,30 +229,41 @@ class PAH(CAVAlgorithm):
     ) -> None:
         """Advance the slots' open L transitions by one env step.
 
-        A slot's outcome ends its transition as terminal (this step's reward
-        included, no new one opened); a decision closes the open transition with
-        this observation as its next and opens a new one.
+        A decision (the env read this step's lane command) closes the open
+        transition with this observation as its next and opens a new one from
+        it; an outcome then ends the open transition as terminal, this step's
+        reward included. So when a slot decides and finishes on the same step,
+        the decision gets its own one-step terminal transition (the outcome's
+        reward is not credited to the previous decision).
+
+        Args:
+            obs: the observation the step's actions were chosen on.
+            lane: [M] lane actions of the step.
+            decided: [M] bool, slots whose lane command the env read.
+            r_l: [M] L rewards returned by the step.
+            terminal: [M] bool, slots whose outcome became final (not timeout).
+            present: [M] bool, slots on the road before the step.
         """
         index = self.lane_buffer.add_observation(obs) if decided.any() else None
+        pays_previous = L_REWARD_PAYS_PREVIOUS_COMMAND
         for slot in np.flatnonzero(present):
             open_t = self._open_lane.get(slot)
+            reward = float(r_l[slot])
             ends = bool(terminal[slot])
-            if open_t is not None and (ends or L_REWARD_PAYS_PREVIOUS_COMMAND):
-                open_t.reward += float(r_l[slot])
-            if ends:
-                if open_t is not None:
-                    self._close_lane(slot, open_t, open_t.index, done=True)
-                continue
-            if decided[slot]:
+            if decided[slot] and not (ends and pays_previous):
                 assert index is not None
                 if open_t is not None:
+                    if pays_previous:
+                        open_t.reward += reward
                     self._close_lane(slot, open_t, index, done=False)
-                first = 0.0 if L_REWARD_PAYS_PREVIOUS_COMMAND else float(r_l[slot])
-                self._open_lane[slot] = _OpenLaneTransition(
-                    index, int(lane[slot]), first
+                open_t = _OpenLaneTransition(
+                    index, int(lane[slot]), 0.0 if pays_previous else reward
                 )
-            elif open_t is not None and not L_REWARD_PAYS_PREVIOUS_COMMAND:
-                open_t.reward += float(r_l[slot])
+                self._open_lane[slot] = open_t
+            elif open_t is not None:
+                open_t.reward += reward
+            if ends and open_t is not None:
+                self._close_lane(slot, open_t, open_t.index, done=True)
 
     def _close_lane(
         self, slot: int, open_t: _OpenLaneTransition, next_index: int, done: bool

@@ -68,3 +68,32 @@ def test_pah__works_on_basic_graphs_without_a_lane_feature() -> None:
     model.learn(150, progress_bar=False)
     action, _ = model.predict(env.reset(seed=3)[0])
     assert action["lane"].shape == (env.m,) and action["accel"].shape == (env.m,)
+
+
+def test_pah__decision_on_the_final_step_gets_its_own_terminal_transition() -> None:
+    # Slot 1 decides at steps 3, 8, 13, 18 and leaves with the step taken at
+    # 18: that decision was read by the env, so it must get the terminal
+    # (one-step) transition, and the window opened at 13 must bootstrap from
+    # the observation of step 18 instead of taking the outcome's reward.
+    env = FakeRampEnv()
+    env.leave = np.array([env.episode_steps + 1, 19])
+    model = ha.PAH(
+        env,
+        ha.MLPExtractor,
+        lane={"learning_starts": 10**6},
+        follow={"learning_starts": 10**6},
+        seed=0,
+    )
+    model.learn(30, progress_bar=False)
+    buf = model.lane_buffer
+    rows = np.flatnonzero(buf.valid[:, 1])
+    assert rows.size == 4
+    assert buf.dones[rows, 1].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert buf.next_index[rows[:-1], 1].tolist() == rows[1:].tolist()
+    # The last transition holds exactly the final step's reward (1 if its
+    # command hit the target), the one before its five steps' rewards.
+    last_command = buf.actions[rows[-1], 1]
+    target = round(buf.nodes[rows[-1], 1, 2] + 1.0)
+    assert buf.rewards[rows[-1], 1] == float(last_command == target)
+    env_total = model.ep_info_buffer[-1]["ep_reward_L"]
+    assert buf.rewards[buf.valid].sum() == pytest.approx(env_total)
