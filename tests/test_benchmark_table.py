@@ -19,6 +19,7 @@ def test_improvement__positive_means_better_in_both_directions():
     assert table.improvement(0.6, 0.5, True) == pytest.approx(0.2)
     assert table.improvement(80.0, 100.0, False) == pytest.approx(0.2)
     assert table.improvement(1.0, 0.0, True) != table.improvement(1.0, 0.0, True)  # nan
+    assert str(table.improvement(0.1, 5e-11, False)) == "nan"
 
 
 def test_table_rows__imp_row_against_pah_dnn_and_bold_best():

@@ -63,7 +63,7 @@ PROFILES: dict[str, Profile] = {
         "smoke",
         ALL_ALGORITHMS,
         seeds=(0,),
-        train_episodes=5,
+        train_episodes=10,
         test_episodes=10,
         checkpoint_every=1,
     ),
@@ -71,7 +71,7 @@ PROFILES: dict[str, Profile] = {
         "quick",
         ALL_ALGORITHMS,
         seeds=(0, 1, 2),
-        train_episodes=150,
+        train_episodes=100,
         checkpoint_every=10,
     ),
     "paper": Profile(

@@ -16,6 +16,9 @@ import numpy as np
 
 from hierarchical_agents.benchmark.cell import TEST_METRICS
 
+ZERO = 1e-6
+"""Baseline magnitudes below this give no relative improvement (NaN)."""
+
 BASELINE = "PAH-DNN"
 """The reference of the ``Imp.`` rows (the paper's choice)."""
 
@@ -66,8 +69,12 @@ def summarise(
 
 
 def improvement(value: float, baseline: float, higher_is_better: bool) -> float:
-    """Relative improvement over ``baseline`` [fraction], positive = better."""
-    if baseline == 0:
+    """Relative improvement over ``baseline`` [fraction], positive = better.
+
+    NaN where the baseline is indistinguishable from zero (below
+    :data:`ZERO`), where a ratio means nothing.
+    """
+    if abs(baseline) < ZERO:
         return float("nan")
     change = (value - baseline) / abs(baseline)
     return change if higher_is_better else -change
