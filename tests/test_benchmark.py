@@ -136,3 +136,10 @@ def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
     assert second.resumed_from == 1
     assert second.train_episodes == 2
     assert len(read_csv(folder / "train_episodes.csv")) == 2
+
+
+def test_ray_backend__runs_cells_as_tasks(tmp_path):
+    pytest.importorskip("ray")  # the optional "distributed" extra
+    proc = _run(tmp_path, "--backend", "ray", "--algos", "PAH-DNN")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "cells" / "PAH-DNN" / "seed_0" / "result.json").exists()

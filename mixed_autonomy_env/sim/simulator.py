@@ -385,43 +385,54 @@ class RampSimulator:
         else:
             ego = idx[:0]
         n, c, k = len(idx), len(changing), len(ego)
-        lane_e = s.lane[ego]
-        cand = np.concatenate([lane_e + 1, lane_e - 1])  # fast side, slow side
-        x_e = s.x[ego]
-        front, rear = occ.neighbours(
-            np.concatenate([s.x[idx], s.x[changing], x_e, x_e, x_e]),
-            np.concatenate(
-                [
-                    s.lane[idx],
-                    s.target_lane[changing],
-                    np.minimum(np.maximum(cand, SLOW_LANE), FAST_LANE),
-                    lane_e,
-                ]
-            ),
-            exclude=np.concatenate([idx, changing, ego, ego, ego]),
-        )
-        own = n + c  # queries of the IDM part; MOBIL's follow
-        ego2 = np.concatenate([ego, ego])
-        pair_f, pair_l = mobil_pairs(
-            ego2,
-            np.concatenate([front[own + 2 * k :]] * 2),
-            np.concatenate([rear[own + 2 * k :]] * 2),
-            front[own : own + 2 * k],
-            rear[own : own + 2 * k],
-        )
-        a = follower_acceleration(
-            p,
-            s.x,
-            s.speed,
-            target_speed,
-            np.concatenate([idx, changing, pair_f]),
-            np.concatenate([front[:own], pair_l]),
-        )
+        x_idle, x_chg = s.x[idx], s.x[changing]
+        if k == 0:  # four steps in five: IDM only
+            front, _ = occ.neighbours(
+                np.concatenate([x_idle, x_chg]),
+                np.concatenate([s.lane[idx], s.target_lane[changing]]),
+                exclude=np.concatenate([idx, changing]),
+            )
+            a = follower_acceleration(
+                p, s.x, s.speed, target_speed, np.concatenate([idx, changing]), front
+            )
+        else:
+            lane_e = s.lane[ego]
+            cand = np.concatenate([lane_e + 1, lane_e - 1])  # fast side, slow side
+            x_e = s.x[ego]
+            front, rear = occ.neighbours(
+                np.concatenate([x_idle, x_chg, x_e, x_e, x_e]),
+                np.concatenate(
+                    [
+                        s.lane[idx],
+                        s.target_lane[changing],
+                        np.minimum(np.maximum(cand, SLOW_LANE), FAST_LANE),
+                        lane_e,
+                    ]
+                ),
+                exclude=np.concatenate([idx, changing, ego, ego, ego]),
+            )
+            own = n + c  # the IDM queries; MOBIL's follow
+            ego2 = np.concatenate([ego, ego])
+            pair_f, pair_l = mobil_pairs(
+                ego2,
+                np.concatenate([front[own + 2 * k :]] * 2),
+                np.concatenate([rear[own + 2 * k :]] * 2),
+                front[own : own + 2 * k],
+                rear[own : own + 2 * k],
+            )
+            a = follower_acceleration(
+                p,
+                s.x,
+                s.speed,
+                target_speed,
+                np.concatenate([idx, changing, pair_f]),
+                np.concatenate([front[:own], pair_l]),
+            )
+            self._start_hv_lane_changes(ego, cand, a[own:])
         acc = np.zeros(len(s.x))
         acc[idx] = a[:n]
-        acc[changing] = np.minimum(acc[changing], a[n:own])
-        if k:
-            self._start_hv_lane_changes(ego, cand, a[own:])
+        if c:
+            acc[changing] = np.minimum(acc[changing], a[n : n + c])
         return np.minimum(np.maximum(acc, -p.acc_max), p.acc_max)
 
     def _start_hv_lane_changes(
@@ -482,6 +493,8 @@ class RampSimulator:
             moving, s.lc_progress + dt / self.cfg.lane_change_duration, 0.0
         )
         done = moving & (s.lc_progress >= 1.0)
+        if not done.any():
+            return
         s.lane[done] = s.target_lane[done]
         s.lc_progress[done] = 0.0
         hv_done = done & ~s.is_cav
