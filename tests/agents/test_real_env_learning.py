@@ -7,12 +7,12 @@ zones scaled to the road. The CAV must merge left from the acceleration lane
 the diverge zone (else ``missed_exit``, L −25). With no HVs the env is
 deterministic, so one greedy episode tells whether the policy exits.
 
-What is checked here is the L bookkeeping on a scripted real episode. A
-learning check on this problem is still missing: an untrained greedy PAH-DNN
-(seed 0) already exits on it and 8000 training steps do not reliably improve
-on that (docs/agents.md, "Learning on the real env"); the learning tests on the
-synthetic env of the same observation contract (test_learning.py) are the ones
-that fail if an update is wrong.
+What is checked here: the L bookkeeping on a scripted real episode (default
+run), and, in the slow run, that PAH-MLGAT learns to exit in the default
+traffic within 40 episodes (it fails with a sign-flipped L TD target: checked
+once by hand). A learning check on the tiny road is still missing: an untrained
+greedy PAH-DNN (seed 0) already exits on it and 8000 training steps do not
+reliably improve on that (docs/agents.md, "Learning on the real env").
 """
 
 from __future__ import annotations
@@ -92,3 +92,31 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
     assert buf.next_index[rows[:-1], 0].tolist() == rows[1:].tolist()
     # The first decisions merge (action 0) and one later one takes the exit.
     assert buf.actions[rows[0], 0] == 0 and 2 in buf.actions[rows, 0]
+
+
+@pytest.mark.slow
+def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
+    # The benchmark's cut quick run (docs/benchmark.md): 40 episodes of the
+    # default scenario, exploration scaled to that budget. Untrained, no CAV
+    # exits; trained, 64 % do over 10 greedy test episodes (bit-identical
+    # between runs). About 4 min on one core.
+    from hierarchical_agents.benchmark.cell import TEST_SEED_BASE
+    from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
+    from mixed_autonomy_env import MixedAutonomyRampEnv
+
+    name = "PAH-MLGAT"
+    env = MixedAutonomyRampEnv(config=ha.algorithm_env_config(name))
+    profile = PROFILES["quick"].with_changes(train_episodes=40)
+    model = ha.make_algorithm(name, env, seed=0, **exploration_overrides(name, profile))
+
+    def success(n: int = 5) -> float:
+        results = ha.evaluate(model, env, n_episodes=n, seed=TEST_SEED_BASE)
+        return float(np.mean([r["success_rate"] for r in results]))
+
+    assert success() == 0.0
+    model.learn(
+        40 * env.cfg.n_steps,
+        callback=lambda *_: model.num_episodes < 40,
+        progress_bar=False,
+    )
+    assert success() >= 0.3
