@@ -217,28 +217,56 @@ def _joint_action(driver: ScriptedDriver, sim: RampSimulator) -> dict[str, Any]:
     return {"lane": command + 1, "accel": accel}
 
 
-def time_gym_env(cfg: RampConfig, steps: int, repeats: int, seed: int) -> EnvTiming:
-    """Time :meth:`MixedAutonomyRampEnv.step` under the scripted driver."""
-    env, driver = MixedAutonomyRampEnv(cfg), ScriptedDriver("fast_lane")
+def _time_env_steps(
+    env: MixedAutonomyRampEnv | MixedAutonomyRampParallelEnv,
+    act: Callable[[], Any],
+    episode_over: Callable[[Any], bool],
+    steps: int,
+    repeats: int,
+    seed: int,
+) -> EnvTiming:
+    """Median rate of ``env.step(act())``, timing the step call only.
+
+    Args:
+        env: Either API view.
+        act: Builds the next action (not timed).
+        episode_over: Whether a step's return ends the episode.
+        steps: Steps per repeat.
+        repeats: Repeats (each starts a new episode).
+        seed: Seed of the first episode.
+    """
     rates, sim_steps = [], []
     for r in range(repeats):
         episode = seed + 1000 * r
         env.reset(seed=episode)
         elapsed, ticks = 0.0, 0
         for _ in range(steps):
-            action = _joint_action(driver, env.simulator)
+            action = act()
             before = env.simulator.step_count
             t0 = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(action)
+            out = env.step(action)
             elapsed += time.perf_counter() - t0
             ticks += env.simulator.step_count - before
-            if terminated or truncated:
+            if episode_over(out):
                 episode += 1
                 env.reset(seed=episode)
         rates.append(steps / elapsed)
         sim_steps.append(ticks / steps)
     env.close()
     return EnvTiming(statistics.median(rates), float(np.mean(sim_steps)))
+
+
+def time_gym_env(cfg: RampConfig, steps: int, repeats: int, seed: int) -> EnvTiming:
+    """Time :meth:`MixedAutonomyRampEnv.step` under the scripted driver."""
+    env, driver = MixedAutonomyRampEnv(cfg), ScriptedDriver("fast_lane")
+    return _time_env_steps(
+        env,
+        lambda: _joint_action(driver, env.simulator),
+        lambda out: bool(out[2] or out[3]),
+        steps,
+        repeats,
+        seed,
+    )
 
 
 def time_parallel_env(
@@ -246,32 +274,16 @@ def time_parallel_env(
 ) -> EnvTiming:
     """Time :meth:`MixedAutonomyRampParallelEnv.step` under the scripted driver."""
     env, driver = MixedAutonomyRampParallelEnv(cfg), ScriptedDriver("fast_lane")
-    rates, sim_steps = [], []
-    for r in range(repeats):
-        episode = seed + 1000 * r
-        env.reset(seed=episode)
-        elapsed, ticks = 0.0, 0
-        for _ in range(steps):
-            joint = _joint_action(driver, env.simulator)
-            actions = {}
-            for agent in env.agents:
-                i = env.possible_agents.index(agent)
-                actions[agent] = {
-                    "lane": int(joint["lane"][i]),
-                    "accel": joint["accel"][i : i + 1],
-                }
-            before = env.simulator.step_count
-            t0 = time.perf_counter()
-            env.step(actions)
-            elapsed += time.perf_counter() - t0
-            ticks += env.simulator.step_count - before
-            if not env.agents:
-                episode += 1
-                env.reset(seed=episode)
-        rates.append(steps / elapsed)
-        sim_steps.append(ticks / steps)
-    env.close()
-    return EnvTiming(statistics.median(rates), float(np.mean(sim_steps)))
+
+    def act() -> dict[str, dict[str, Any]]:
+        joint = _joint_action(driver, env.simulator)
+        return {
+            agent: {"lane": int(joint["lane"][i]), "accel": joint["accel"][i : i + 1]}
+            for agent in env.agents
+            for i in [env.possible_agents.index(agent)]
+        }
+
+    return _time_env_steps(env, act, lambda _: not env.agents, steps, repeats, seed)
 
 
 def time_highway_env_observed(
