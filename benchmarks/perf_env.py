@@ -277,11 +277,14 @@ def time_parallel_env(
 
     def act() -> dict[str, dict[str, Any]]:
         joint = _joint_action(driver, env.simulator)
-        return {
-            agent: {"lane": int(joint["lane"][i]), "accel": joint["accel"][i : i + 1]}
-            for agent in env.agents
-            for i in [env.possible_agents.index(agent)]
-        }
+        actions = {}
+        for agent in env.agents:
+            i = env.possible_agents.index(agent)
+            actions[agent] = {
+                "lane": int(joint["lane"][i]),
+                "accel": joint["accel"][i : i + 1],
+            }
+        return actions
 
     return _time_env_steps(env, act, lambda _: not env.agents, steps, repeats, seed)
 
