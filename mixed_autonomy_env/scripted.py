@@ -104,13 +104,10 @@ class ScriptedDriver:
         blocked = can_try & mandatory & ~(front_ok & rear_ok)
         accel = np.where(blocked & ~front_ok, np.minimum(accel, -self.gap_accel), accel)
         pull_ahead = blocked & front_ok & ~rear_ok
-        accel = np.where(
-            pull_ahead,
-            np.minimum(
-                np.maximum(accel, self.gap_accel), self._accelerate(sim, boost=True)
-            ),
-            accel,
-        )
+        if pull_ahead.any():  # the boosted IDM pass is needed only then
+            boosted = self._accelerate(sim, boost=True)
+            faster = np.minimum(np.maximum(accel, self.gap_accel), boosted)
+            accel = np.where(pull_ahead, faster, accel)
         return accel, command
 
     def _cruise_speed(self, lane: np.ndarray) -> np.ndarray:

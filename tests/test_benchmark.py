@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -117,7 +118,7 @@ def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
         checkpoint_every=1,
         env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
     )
-    first = run_cell(spec.__class__(**{**spec.__dict__, "train_episodes": 1}))
+    first = run_cell(dataclasses.replace(spec, train_episodes=1))
     assert first.status == "done"
     # Pretend the 2-episode run was killed after its first checkpoint: put
     # the 1-episode state back as a checkpoint and drop the result.

@@ -35,6 +35,7 @@ from hierarchical_agents.benchmark.storage import (
     read_json,
     write_atomically,
     write_json,
+    write_text,
 )
 from hierarchical_agents.evaluation import evaluate
 from hierarchical_agents.registry import (
@@ -173,7 +174,7 @@ def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     writer = csv.DictWriter(buffer, fieldnames=keys)
     writer.writeheader()
     writer.writerows(rows)
-    write_atomically(path, lambda tmp: tmp.write_text(buffer.getvalue()))
+    write_text(path, buffer.getvalue())
 
 
 def read_csv(path: Path) -> list[dict[str, float]]:
