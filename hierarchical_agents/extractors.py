@@ -4,8 +4,10 @@ Each extractor is an SB3 ``BaseFeaturesExtractor`` that reads one decision
 dimension (``"L"`` or ``"F"``) of the Dict observation and returns
 ``[B, M, features_dim]``: row ``i`` is CAV slot ``i``'s embedding, zero where the
 slot is empty. Parameters are shared across CAVs; each CAV's action head reads
-its own row. The feature dimension is taken from the observation space, so the
-same class works on basic and multilevel graphs.
+its own row. Given ``slots`` [B] (one transition's CAV per sample, as in a
+replay batch) they return ``[B, features_dim]`` and compute that row only.
+The feature dimension is taken from the observation space, so the same class
+works on basic and multilevel graphs.
 
 ======================= ============ ===================================
 class                   paper name   graph use
@@ -32,6 +34,11 @@ from hierarchical_agents.adapter import (
     nodes_key,
 )
 from hierarchical_agents.layers import RowGATConv, RowGCNConv
+
+
+def at_slots(values: Tensor, slots: Tensor) -> Tensor:
+    """Pick each sample's slot row: [B, M, ...] → [B, ...]."""
+    return values[torch.arange(values.shape[0], device=values.device), slots]
 
 
 class _SlotExtractor(BaseFeaturesExtractor):
@@ -61,8 +68,11 @@ class _SlotExtractor(BaseFeaturesExtractor):
         adj = obs[self.adj_key][:, : self.n_cavs]
         return x, adj, mask
 
-    def _slot_mask(self, mask: Tensor) -> Tensor:
-        return mask[:, : self.n_cavs].unsqueeze(-1)
+    def _slot_mask(self, mask: Tensor, slots: Tensor | None) -> Tensor:
+        """[B, M, 1] presence of each slot, or [B, 1] of ``slots``."""
+        if slots is None:
+            return mask[:, : self.n_cavs].unsqueeze(-1)
+        return mask.gather(1, slots.unsqueeze(-1))
 
 
 class MLPExtractor(_SlotExtractor):
@@ -90,10 +100,13 @@ class MLPExtractor(_SlotExtractor):
             nn.ReLU(),
         )
 
-    def forward(self, observations: dict[str, Tensor]) -> Tensor:
-        """Embed each CAV slot [B, M, features_dim]."""
+    def forward(
+        self, observations: dict[str, Tensor], slots: Tensor | None = None
+    ) -> Tensor:
+        """Embed each CAV slot [B, M, features_dim], or ``slots`` [B, features_dim]."""
         x, _, mask = self._inputs(observations)
-        return self.net(x[:, : self.n_cavs]) * self._slot_mask(mask)
+        own = x[:, : self.n_cavs] if slots is None else at_slots(x, slots)
+        return self.net(own) * self._slot_mask(mask, slots)
 
 
 class _GraphExtractor(_SlotExtractor):
@@ -120,8 +133,10 @@ class _GraphExtractor(_SlotExtractor):
         # average the ego node with its neighbours, which dilutes its own state.
         self.skip = nn.Linear(self.in_features, features_dim)
 
-    def forward(self, observations: dict[str, Tensor]) -> Tensor:
-        """Embed each CAV slot [B, M, features_dim]."""
+    def forward(
+        self, observations: dict[str, Tensor], slots: Tensor | None = None
+    ) -> Tensor:
+        """Embed each CAV slot [B, M, features_dim], or ``slots`` [B, features_dim]."""
         x_in, adj, mask = self._inputs(observations)
         x, m = x_in, self.n_cavs
         node_mask = mask.unsqueeze(-1)
@@ -129,8 +144,12 @@ class _GraphExtractor(_SlotExtractor):
             cav = layer(x, adj, mask)
             hv = layer.forward_self(x[:, m:])
             x = torch.relu(torch.cat([cav, hv], dim=1)) * node_mask
-        out = self.layers[-1](x, adj, mask) + self.skip(x_in[:, :m])
-        return torch.relu(out) * self._slot_mask(mask)
+        if slots is None:
+            out = self.layers[-1](x, adj, mask) + self.skip(x_in[:, :m])
+        else:
+            out = self.layers[-1](x, adj, mask, rows=slots.unsqueeze(-1))[:, 0]
+            out = out + self.skip(at_slots(x_in, slots))
+        return torch.relu(out) * self._slot_mask(mask, slots)
 
 
 def _channels(

@@ -84,7 +84,7 @@ class GDDQN:
         ).to(self.device)
         self.q_net_target = copy.deepcopy(self.q_net).requires_grad_(False)
         self.optimizer = torch.optim.Adam(
-            self.q_net.parameters(), lr=learning_rate, foreach=True
+            self.q_net.parameters(), lr=learning_rate, fused=True
         )
 
     @torch.no_grad()

@@ -80,10 +80,10 @@ class GDPG:
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_optimizer = torch.optim.Adam(
-            self.actor.parameters(), lr=actor_learning_rate, foreach=True
+            self.actor.parameters(), lr=actor_learning_rate, fused=True
         )
         self.critic_optimizer = torch.optim.Adam(
-            self.critic.parameters(), lr=critic_learning_rate, foreach=True
+            self.critic.parameters(), lr=critic_learning_rate, fused=True
         )
 
     @torch.no_grad()
@@ -114,8 +114,12 @@ class GDPG:
         critic_loss.backward()
         self.critic_optimizer.step()
 
+        # The critic's embedding does not depend on the action: computed without
+        # a graph, the actor's gradient skips the critic's extractor.
+        with torch.no_grad():
+            features = self.critic.features_extractor(batch.observations, slots)
         pi = self.actor(batch.observations, slots)
-        actor_loss = -self.critic(batch.observations, pi, slots).mean()
+        actor_loss = -self.critic.q_from_features(features, pi).mean()
         self.actor_optimizer.zero_grad()
         actor_loss.backward()
         self.actor_optimizer.step()

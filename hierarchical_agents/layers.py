@@ -4,7 +4,9 @@ In the traffic graphs only CAV rows have neighbours; an HV row holds its
 self-loop only, so after any layer an HV's embedding depends on its own features
 alone. These layers therefore compute attention or convolution for the first
 ``R`` rows (the CAV slots) and offer ``forward_self`` for self-loop-only rows,
-which turns an ``N × N`` update into an ``R × N`` one.
+which turns an ``N × N`` update into an ``R × N`` one. A training batch needs
+one CAV row per sample only (the transition's slot); ``rows`` picks it, which
+makes the last layer's update ``1 × N`` per sample.
 
 PyG's dense layers compute all ``N × N`` pairs and cannot weight the attention
 logits by the edge weights (ML-MGAT, §IV-C); with ``R = N``, unit weights and the
@@ -21,6 +23,11 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 _NO_EDGE = -1e9  # finite "minus infinity": an empty row softmaxes without NaN
+
+
+def gather_rows(values: Tensor, rows: Tensor) -> Tensor:
+    """Rows ``rows`` [B, R'] of each sample's ``values`` [B, R, K] → [B, R', K]."""
+    return values.gather(1, rows.unsqueeze(-1).expand(-1, -1, values.shape[-1]))
 
 
 class RowGATConv(nn.Module):
@@ -50,7 +57,8 @@ class RowGATConv(nn.Module):
 
     Shapes:
         x: [B, N, in_channels]; adj: [B, R, N] (rows 0..R-1 of the adjacency);
-        mask: [B, N]; output: [B, R, out_channels].
+        mask: [B, N]; rows (optional): [B, R'] indices < R of the rows to
+        update; output: [B, R, out_channels], or [B, R', out_channels].
     """
 
     def __init__(
@@ -86,18 +94,23 @@ class RowGATConv(nn.Module):
         """W_k as [H, C, in_channels]."""
         return self.lin.weight.view(self.heads, self.out_channels, -1)
 
-    def attention(self, x: Tensor, adj: Tensor, mask: Tensor) -> Tensor:
-        """Attention weights [B, H, R, N], zero on non-edges.
+    def attention(
+        self, x: Tensor, adj: Tensor, mask: Tensor, rows: Tensor | None = None
+    ) -> Tensor:
+        """Attention weights [B, H, R, N] (R' with ``rows``), zero on non-edges.
 
         The logit terms a_k · W_k h are computed as h · (W_kᵀ a_k), so the
         projected features W_k h of all N nodes are never formed.
         """
-        r = adj.shape[1]
+        if rows is None:
+            x_dst = x[:, : adj.shape[1]]
+        else:
+            x_dst, adj = gather_rows(x, rows), gather_rows(adj, rows)
         w = self._head_weights()
         src = torch.einsum("hcf,hc->fh", w, self.att_src[0, 0])  # [F, H]
         dst = torch.einsum("hcf,hc->fh", w, self.att_dst[0, 0])
         alpha_src = (x @ src).transpose(1, 2).unsqueeze(2)  # [B, H, 1, N]
-        alpha_dst = (x[:, :r] @ dst).transpose(1, 2).unsqueeze(3)  # [B, H, R, 1]
+        alpha_dst = (x_dst @ dst).transpose(1, 2).unsqueeze(3)  # [B, H, R, 1]
         logits = F.leaky_relu(alpha_src + alpha_dst, self.negative_slope)
         weight = (adj * mask.unsqueeze(1)).unsqueeze(1)  # [B, 1, R, N]
         if self.weighted:
@@ -105,19 +118,23 @@ class RowGATConv(nn.Module):
         edge = weight > 0
         return logits.masked_fill(~edge, _NO_EDGE).softmax(dim=-1) * edge
 
-    def head_outputs(self, x: Tensor, adj: Tensor, mask: Tensor) -> Tensor:
+    def head_outputs(
+        self, x: Tensor, adj: Tensor, mask: Tensor, rows: Tensor | None = None
+    ) -> Tensor:
         """Per-head aggregated messages before bias and activation [B, R, H, C].
 
         Aggregates the inputs first and projects after (Σ α W h = W Σ α h).
         """
-        alpha = self.attention(x, adj, mask)
+        alpha = self.attention(x, adj, mask, rows)
         b, h, r, n = alpha.shape
         aggregated = (alpha.reshape(b, h * r, n) @ x).view(b, h, r, -1)
         return torch.einsum("bhrf,hcf->brhc", aggregated, self._head_weights())
 
-    def forward(self, x: Tensor, adj: Tensor, mask: Tensor) -> Tensor:
-        """Update rows 0..R-1 (see the class docstring)."""
-        return F.relu(self.head_outputs(x, adj, mask) + self.bias).sum(dim=2)
+    def forward(
+        self, x: Tensor, adj: Tensor, mask: Tensor, rows: Tensor | None = None
+    ) -> Tensor:
+        """Update rows 0..R-1, or ``rows`` (see the class docstring)."""
+        return F.relu(self.head_outputs(x, adj, mask, rows) + self.bias).sum(dim=2)
 
     def forward_self(self, x: Tensor) -> Tensor:
         """Update rows whose only edge is their self-loop (α = 1) [B, N', C]."""
@@ -139,8 +156,9 @@ class RowGCNConv(nn.Module):
         out_channels: output features per node.
 
     Shapes:
-        x: [B, N, in_channels]; adj: [B, R, N]; mask: [B, N];
-        output: [B, R, out_channels].
+        x: [B, N, in_channels]; adj: [B, R, N]; mask: [B, N]; rows
+        (optional): [B, R'] indices < R of the rows to update; output:
+        [B, R, out_channels], or [B, R', out_channels].
     """
 
     def __init__(self, in_channels: int, out_channels: int) -> None:
@@ -154,14 +172,20 @@ class RowGCNConv(nn.Module):
         nn.init.xavier_uniform_(self.lin.weight)
         nn.init.zeros_(self.bias)
 
-    def forward(self, x: Tensor, adj: Tensor, mask: Tensor) -> Tensor:
-        """Update rows 0..R-1 (see the class docstring)."""
+    def forward(
+        self, x: Tensor, adj: Tensor, mask: Tensor, rows: Tensor | None = None
+    ) -> Tensor:
+        """Update rows 0..R-1, or ``rows`` (see the class docstring)."""
         r = adj.shape[1]
         adj = adj * mask.unsqueeze(1)
         deg = torch.ones_like(mask)
         deg = torch.cat([adj.sum(-1), deg[:, r:]], dim=1)
         deg_inv_sqrt = deg.clamp(min=1.0).pow(-0.5)  # [B, N]
-        norm = deg_inv_sqrt[:, :r].unsqueeze(-1) * adj * deg_inv_sqrt.unsqueeze(1)
+        if rows is None:
+            dst_inv_sqrt = deg_inv_sqrt[:, :r]
+        else:
+            dst_inv_sqrt, adj = deg_inv_sqrt.gather(1, rows), gather_rows(adj, rows)
+        norm = dst_inv_sqrt.unsqueeze(-1) * adj * deg_inv_sqrt.unsqueeze(1)
         return self.lin(norm @ x) + self.bias  # aggregate first: R rows, not N
 
     def forward_self(self, x: Tensor) -> Tensor:

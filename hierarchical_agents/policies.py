@@ -28,19 +28,6 @@ def dueling(value: Tensor, advantage: Tensor) -> Tensor:
     return value + advantage - advantage.mean(dim=-1, keepdim=True)
 
 
-def at_slots(values: Tensor, slots: Tensor) -> Tensor:
-    """Pick each sample's slot row: [B, M, ...] → [B, ...]."""
-    return values[torch.arange(values.shape[0], device=values.device), slots]
-
-
-def _embed(
-    extractor: BaseFeaturesExtractor, obs: dict[str, Tensor], slots: Tensor | None
-) -> Tensor:
-    """Slot embeddings [B, M, D], or [B, D] of ``slots`` (heads run on B rows)."""
-    h = extractor(obs)
-    return h if slots is None else at_slots(h, slots)
-
-
 def _mlp(in_dim: int, out_dim: int, net_arch: list[int]) -> nn.Sequential:
     return nn.Sequential(*create_mlp(in_dim, out_dim, net_arch, nn.ReLU))
 
@@ -74,7 +61,7 @@ class DuelingQNetwork(nn.Module):
 
     def forward(self, obs: dict[str, Tensor], slots: Tensor | None = None) -> Tensor:
         """Q-values [B, M, n_actions], or [B, n_actions] of ``slots`` [B]."""
-        h = _embed(self.features_extractor, obs, slots)
+        h = self.features_extractor(obs, slots)
         return dueling(self.value(h), self.advantage(h))
 
 
@@ -103,7 +90,7 @@ class Actor(nn.Module):
 
     def forward(self, obs: dict[str, Tensor], slots: Tensor | None = None) -> Tensor:
         """Actions [B, M] in [-1, 1], or [B] of ``slots`` [B]."""
-        h = _embed(self.features_extractor, obs, slots)
+        h = self.features_extractor(obs, slots)
         return torch.tanh(self.head(h)).squeeze(-1)
 
 
@@ -137,5 +124,9 @@ class Critic(nn.Module):
 
         With ``slots`` [B]: Q-values [B] of each sample's slot and action [B].
         """
-        h = _embed(self.features_extractor, obs, slots)
-        return self.head(torch.cat([h, actions.unsqueeze(-1)], dim=-1)).squeeze(-1)
+        return self.q_from_features(self.features_extractor(obs, slots), actions)
+
+    def q_from_features(self, features: Tensor, actions: Tensor) -> Tensor:
+        """Q-values [...] from slot embeddings [..., D] and actions [...]."""
+        inputs = torch.cat([features, actions.unsqueeze(-1)], dim=-1)
+        return self.head(inputs).squeeze(-1)

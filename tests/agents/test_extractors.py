@@ -62,6 +62,19 @@ def test_extractor__hv_order_does_not_change_cav_embeddings(cls) -> None:
     torch.testing.assert_close(ext(shuffled), ext(obs), atol=1e-6, rtol=1e-5)
 
 
+@pytest.mark.parametrize("n_layers", [1, 2])
+@pytest.mark.parametrize("cls", EXTRACTORS)
+def test_extractor__slot_rows_equal_the_full_embedding(cls, n_layers) -> None:
+    env = FakeRampEnv()
+    torch.manual_seed(0)
+    kwargs = {} if cls is MLPExtractor else {"n_layers": n_layers}
+    ext = cls(env.observation_space, dimension="L", features_dim=16, **kwargs)
+    obs = batch_obs(env, 6)
+    slots = torch.tensor([0, 1, 1, 0, 1, 0])
+    expected = ext(obs)[torch.arange(6), slots]
+    torch.testing.assert_close(ext(obs, slots), expected)
+
+
 def test_mlmgat__depends_on_edge_weights_but_mgat_only_on_edges() -> None:
     env = FakeRampEnv()
     torch.manual_seed(0)

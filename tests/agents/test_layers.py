@@ -111,3 +111,14 @@ def test_row_gcn__equals_pyg_dense_gcn() -> None:
         atol=1e-5,
         rtol=1e-5,
     )
+
+
+@pytest.mark.parametrize("layer_cls", [RowGATConv, RowGCNConv])
+def test_row_layers__picked_rows_equal_the_full_update(layer_cls) -> None:
+    torch.manual_seed(0)
+    layer = layer_cls(F_IN, C)
+    x, adj, mask = random_graph(9, binary=False, hv_self_only=True)
+    rows = torch.tensor([[2, 0], [1, 1], [0, 2]])  # [B, R'] per sample
+    full = layer(x, adj[:, :M], mask)
+    expected = torch.stack([full[b, rows[b]] for b in range(B)])
+    torch.testing.assert_close(layer(x, adj[:, :M], mask, rows=rows), expected)
