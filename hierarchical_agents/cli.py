@@ -16,11 +16,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.logger import configure
 
 from hierarchical_agents.adapter import lane_command_column, make_env
 from hierarchical_agents.base import saved_class_name
+from hierarchical_agents.callbacks import (
+    EpisodeCheckpointCallback,
+    ProgressBarCallback,
+    StopTrainingOnEpisodes,
+)
 from hierarchical_agents.evaluation import evaluate
 from hierarchical_agents.registry import (
     ALGORITHMS,
@@ -28,8 +32,6 @@ from hierarchical_agents.registry import (
     load_algorithm,
     make_algorithm,
 )
-
-STEPS_PER_EPISODE = 1500  # 150 s at 0.1 s (SPEC §2); episodes may end earlier
 
 
 def _train(args: argparse.Namespace) -> None:
@@ -47,16 +49,20 @@ def _train(args: argparse.Namespace) -> None:
     else:
         model = make_algorithm(args.algo, env, seed=args.seed)
     model.set_logger(configure(str(out), ["stdout", "csv", "tensorboard"]))
-    checkpoints = CheckpointCallback(
-        save_freq=args.checkpoint_every * STEPS_PER_EPISODE,
-        save_path=str(out / "checkpoints"),
-        name_prefix=args.algo,
-        save_replay_buffer=True,
-    )
+    callbacks = [
+        EpisodeCheckpointCallback(
+            args.checkpoint_every,
+            save_path=str(out / "checkpoints"),
+            name_prefix=args.algo,
+            save_replay_buffer=True,
+        ),
+        StopTrainingOnEpisodes(args.episodes),
+        ProgressBarCallback(args.episodes, unit="episode"),
+    ]
     model.learn(
-        args.episodes * STEPS_PER_EPISODE,
-        callback=checkpoints,
-        progress_bar=True,
+        sys.maxsize,  # StopTrainingOnEpisodes ends the call
+        callback=callbacks,
+        progress_bar=False,
         reset_num_timesteps=not args.resume,
     )
     model.save(out / "model.zip")
@@ -105,7 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = sub.add_parser("train", help="train one algorithm of Table II")
     train.add_argument("--algo", choices=list(ALGORITHMS), default="PAH-MLGAT")
-    train.add_argument("--episodes", type=int, default=1000)
+    train.add_argument(
+        "--episodes", type=int, default=1000, help="episodes to train (in this call)"
+    )
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--out", default="runs/train")
     train.add_argument("--checkpoint-every", type=int, default=50, help="episodes")

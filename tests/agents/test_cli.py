@@ -10,7 +10,6 @@ def test_cli__train_then_evaluate(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.setattr(
         cli, "make_env", lambda config, **kw: FakeRampEnv(graph=config["graph"])
     )
-    monkeypatch.setattr(cli, "STEPS_PER_EPISODE", 30)
     out = tmp_path / "run"
     cli.main(
         [
@@ -28,7 +27,13 @@ def test_cli__train_then_evaluate(tmp_path, monkeypatch, capsys) -> None:
         ]
     )
     assert (out / "model.zip").exists() and (out / "progress.csv").exists()
-    assert any((out / "checkpoints").glob("PAH-DNN_*_steps.zip"))
+    assert cli.load_algorithm(str(out / "model.zip")).num_episodes == 2
+    # FakeRampEnv episodes last 30 steps: one checkpoint per episode.
+    checkpoints = sorted((out / "checkpoints").glob("PAH-DNN_*_steps.zip"))
+    assert [c.name for c in checkpoints] == [
+        "PAH-DNN_30_steps.zip",
+        "PAH-DNN_60_steps.zip",
+    ]
     cli.main(["evaluate", "--model", str(out / "model.zip"), "--episodes", "1"])
     assert "ep_reward_L" in capsys.readouterr().out
 
