@@ -1,18 +1,23 @@
-"""The PAH learner on the real env: one CAV on an empty, short road.
+"""The PAH learners on the real env: one CAV on an empty, short road.
 
-The tiny problem (``TINY_ROAD``): one CAV, no HVs, a 200 m road with the
-acceleration lane at 10–70 m and the deceleration lane at 110–180 m, reward
-zones scaled to the road. The CAV must merge left from the acceleration lane
-(an unmerged CAV crashes at its end, L −50) and command right from lane 0 in
-the diverge zone (else ``missed_exit``, L −25). With no HVs the env is
-deterministic, so one greedy episode tells whether the policy exits.
+The tiny problems: one CAV, no HVs. ``TINY_ROAD`` (200 m, acceleration lane
+10–70 m, deceleration lane 110–180 m) holds the bookkeeping check of a scripted
+episode. ``TINY_EXIT`` (300 m, acceleration lane 10–110 m, deceleration lane
+170–280 m) is where the learners must solve something: the CAV must merge left
+from the acceleration lane (an unmerged CAV crashes at its end, L −50) and
+command right from lane 0 in the diverge zone (else ``missed_exit``, L −25;
+exit +25); no fast-lane bonus, and every step in lane 0 or on the deceleration
+lane pays the slow-lane reward. With no HVs the env is deterministic, so one
+greedy episode tells what a policy does.
 
-What is checked here: the L bookkeeping on a scripted real episode (default
-run), and, in the slow run, that PAH-MLGAT learns to exit in the default
-traffic within 40 episodes (it fails with a sign-flipped L TD target: checked
-once by hand). A learning check on the tiny road is still missing: an untrained
-greedy PAH-DNN (seed 0) already exits on it and 8000 training steps do not
-reliably improve on that (docs/agents.md, "Learning on the real env").
+- EG-GDDQN (L) learns to merge and exit while F holds the speed (its actor's
+  output layer zeroed: u = 0, a = 0, no noise, no F training).
+- EN-GDPG (F) learns to drive at the top of lane 0's legal speed range while
+  the lane commands are scripted (merge, then exit).
+- In the slow run, PAH-MLGAT learns to exit in the default traffic.
+
+Each learning test fails with a broken update: checked by hand with the reward
+sign flipped in the L TD target and with the actor loss's sign flipped.
 """
 
 from __future__ import annotations
@@ -41,21 +46,72 @@ TINY_ROAD: dict[str, Any] = {
 }
 
 
-def tiny_env(name: str) -> Any:
-    """The tiny 1-CAV empty-road env in the graph mode ``name`` needs."""
+TINY_EXIT: dict[str, Any] = {
+    **TINY_ROAD,
+    "road_length": 300.0,
+    "merge_end": 110.0,
+    "diverge_start": 170.0,
+    "diverge_end": 280.0,
+    "episode_seconds": 40.0,
+    "reward": {"fast_lane_zone": 50.0, "slow_lane_zone": 280.0, "fast_lane_reward": 0},
+}
+
+#: Small nets and updates on every decision, for budgets of a few thousand steps.
+SMALL_NETS = {"features_dim": 32, "hidden_dim": 32}
+FAST_LANE = {
+    "learning_rate": 1e-3,
+    "learning_starts": 100,
+    "train_freq": 1,
+    "gradient_steps": 4,
+    "target_update_interval": 1,
+    "tau": 0.05,
+    "exploration_initial": 1.0,
+    "exploration_final": 0.05,
+    "exploration_steps": 600,
+    "gamma": 0.9,
+    "buffer_size": 20_000,
+}
+FAST_FOLLOW = {
+    "actor_learning_rate": 1e-3,
+    "critic_learning_rate": 1e-3,
+    "learning_starts": 300,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "target_update_interval": 1,
+    "tau": 0.05,
+    "noise_initial": 0.5,
+    "noise_final": 0.05,
+    "noise_steps": 3000,
+    "gamma": 0.9,
+    "buffer_size": 20_000,
+    "critic_features_dim": 32,
+    "critic_net_arch": (64, 64),
+    "actor_net_arch": (32,),
+}
+FROZEN = {"learning_starts": 10**9}
+FROZEN_FOLLOW = {**FROZEN, "noise_initial": 1e-9, "noise_final": 1e-9}
+
+
+def tiny_env(name: str, road: dict[str, Any] = TINY_ROAD) -> Any:
+    """A tiny 1-CAV empty-road env in the graph mode ``name`` needs."""
     from mixed_autonomy_env import MixedAutonomyRampEnv
 
-    return MixedAutonomyRampEnv(config={**TINY_ROAD, **ha.algorithm_env_config(name)})
+    return MixedAutonomyRampEnv(config={**road, **ha.algorithm_env_config(name)})
 
 
-def scripted_lane(sim: Any) -> int:
+def scripted_lane(sim: Any, exit_from: float = 115.0) -> int:
     """Merge as soon as possible, then take the exit: lane action 0, 1 or 2."""
     x, lane = sim.state.x[0], sim.state.reference_lane[0]
     if lane == -1 and x < 60.0:
         return 0
-    if lane == 0 and x >= 115.0:
+    if lane == 0 and x >= exit_from:
         return 2
     return 1
+
+
+def greedy_exits(model: Any, env: Any) -> bool:
+    """Whether the CAV exits in one greedy episode (deterministic on an empty road)."""
+    return ha.evaluate(model, env, n_episodes=1, seed=0)[0]["success_rate"] == 1.0
 
 
 def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
@@ -120,3 +176,70 @@ def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
         progress_bar=False,
     )
     assert success() >= 0.3
+
+
+def lane_learner(seed: int) -> tuple[Any, Any]:
+    """PAH-DNN on ``TINY_EXIT`` with F holding the speed, and an eval env."""
+    env = tiny_env("PAH-DNN", TINY_EXIT)
+    model = ha.make_algorithm(
+        "PAH-DNN",
+        env,
+        seed=seed,
+        features_extractor_kwargs=SMALL_NETS,
+        lane=FAST_LANE,
+        follow=FROZEN_FOLLOW,
+    )
+    head = model.follow_agent.actor.head[-1]
+    torch.nn.init.zeros_(head.weight)  # u = 0: a = 0, the CAV keeps 15 m/s
+    torch.nn.init.zeros_(head.bias)
+    return model, tiny_env("PAH-DNN", TINY_EXIT)
+
+
+def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road() -> None:
+    # Seeds whose untrained greedy policy crashes or misses the exit; after
+    # 6000 steps (≈ 37 episodes) each exits (docs/agents.md, "Learning on the
+    # real env"); two of three are asked, as DQN at this budget still oscillates.
+    exits = 0
+    for seed in (1, 2, 4):
+        model, eval_env = lane_learner(seed)
+        assert not greedy_exits(model, eval_env)
+        model.learn(6000, progress_bar=False)
+        exits += greedy_exits(model, eval_env)
+    assert exits >= 2, exits
+
+
+def follow_return(model: Any, env: Any) -> float:
+    """Greedy F return of one episode with the lane commands scripted."""
+    obs, _ = env.reset(seed=0)
+    state, total, done = None, 0.0, False
+    while not done:
+        action, state = model.predict(obs, state, deterministic=True)
+        action = dict(action, lane=np.array([scripted_lane(env.simulator, 180.0)]))
+        obs, _, terminated, truncated, info = env.step(action)
+        total += float(info["reward_F"][0])
+        done = terminated or truncated
+    assert info["outcome"][0] == "exited"
+    return total
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(seed) -> None:
+    # Untrained the greedy F return is 29.2 (seed 1) or 18.6 (seed 2); after
+    # 4000 steps it is ≈ 49–52 (holding lane 0's 20 m/s all the way pays ≈ 52).
+    env = tiny_env("PAH-DNN", TINY_EXIT)
+    model = ha.make_algorithm(
+        "PAH-DNN",
+        env,
+        seed=seed,
+        features_extractor_kwargs=SMALL_NETS,
+        lane=FROZEN,
+        follow=FAST_FOLLOW,
+    )
+    model.lane_agent.act = lambda obs, eps, rng: np.array(
+        [scripted_lane(env.simulator, 180.0)]
+    )
+    eval_env = tiny_env("PAH-DNN", TINY_EXIT)
+    before = follow_return(model, eval_env)
+    model.learn(4000, progress_bar=False)
+    after = follow_return(model, eval_env)
+    assert after >= 45.0 and after > before + 10.0, (before, after)
