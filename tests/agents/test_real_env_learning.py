@@ -31,6 +31,7 @@ import torch
 import hierarchical_agents as ha
 
 torch.set_num_threads(1)
+SLOW = pytest.mark.slow
 
 TINY_ROAD: dict[str, Any] = {
     "n_cavs": 1,
@@ -178,11 +179,11 @@ def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
     assert success() >= 0.3
 
 
-def lane_learner(seed: int) -> tuple[Any, Any]:
-    """PAH-DNN on ``TINY_EXIT`` with F holding the speed, and an eval env."""
-    env = tiny_env("PAH-DNN", TINY_EXIT)
+def lane_learner(name: str, seed: int) -> tuple[Any, Any]:
+    """``name`` on ``TINY_EXIT`` with F holding the speed, and an eval env."""
+    env = tiny_env(name, TINY_EXIT)
     model = ha.make_algorithm(
-        "PAH-DNN",
+        name,
         env,
         seed=seed,
         features_extractor_kwargs=SMALL_NETS,
@@ -192,24 +193,25 @@ def lane_learner(seed: int) -> tuple[Any, Any]:
     head = model.follow_agent.actor.head[-1]
     torch.nn.init.zeros_(head.weight)  # u = 0: a = 0, the CAV keeps 15 m/s
     torch.nn.init.zeros_(head.bias)
-    return model, tiny_env("PAH-DNN", TINY_EXIT)
+    return model, tiny_env(name, TINY_EXIT)
 
 
-def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road() -> None:
+@pytest.mark.parametrize("name", ["PAH-DNN", pytest.param("PAH-MLGAT", marks=SLOW)])
+def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road(name) -> None:
     # Seeds whose untrained greedy policy crashes or misses the exit; after
     # 6000 steps (≈ 37 episodes) each exits (docs/agents.md, "Learning on the
     # real env"); two of three are asked, as DQN at this budget still oscillates.
     exits = 0
     for seed in (1, 2, 4):
-        model, eval_env = lane_learner(seed)
+        model, eval_env = lane_learner(name, seed)
         assert not greedy_exits(model, eval_env)
         model.learn(6000, progress_bar=False)
         exits += greedy_exits(model, eval_env)
     assert exits >= 2, exits
 
 
-def follow_return(model: Any, env: Any) -> float:
-    """Greedy F return of one episode with the lane commands scripted."""
+def follow_return(model: Any, env: Any) -> tuple[float, str]:
+    """Greedy F return and outcome of one episode, the lane commands scripted."""
     obs, _ = env.reset(seed=0)
     state, total, done = None, 0.0, False
     while not done:
@@ -218,17 +220,22 @@ def follow_return(model: Any, env: Any) -> float:
         obs, _, terminated, truncated, info = env.step(action)
         total += float(info["reward_F"][0])
         done = terminated or truncated
-    assert info["outcome"][0] == "exited"
-    return total
+    return total, str(info["outcome"][0])
 
 
-@pytest.mark.parametrize("seed", [1, 2])
-def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(seed) -> None:
-    # Untrained the greedy F return is 29.2 (seed 1) or 18.6 (seed 2); after
-    # 4000 steps it is ≈ 49–52 (holding lane 0's 20 m/s all the way pays ≈ 52).
-    env = tiny_env("PAH-DNN", TINY_EXIT)
+@pytest.mark.parametrize(
+    ("name", "seed"),
+    [("PAH-DNN", 1), ("PAH-DNN", 2), pytest.param("PAH-MLGAT", 1, marks=SLOW)],
+)
+def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
+    name, seed
+) -> None:
+    # Untrained the greedy F return is 29.2 (PAH-DNN seed 1), 18.6 (seed 2) or
+    # −68.7 (PAH-MLGAT seed 1: it stalls); after 4000 steps it is ≈ 49–52
+    # (holding lane 0's 20 m/s all the way pays ≈ 52).
+    env = tiny_env(name, TINY_EXIT)
     model = ha.make_algorithm(
-        "PAH-DNN",
+        name,
         env,
         seed=seed,
         features_extractor_kwargs=SMALL_NETS,
@@ -238,8 +245,9 @@ def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(seed) -> 
     model.lane_agent.act = lambda obs, eps, rng: np.array(
         [scripted_lane(env.simulator, 180.0)]
     )
-    eval_env = tiny_env("PAH-DNN", TINY_EXIT)
-    before = follow_return(model, eval_env)
+    eval_env = tiny_env(name, TINY_EXIT)
+    before, _ = follow_return(model, eval_env)
     model.learn(4000, progress_bar=False)
-    after = follow_return(model, eval_env)
+    after, outcome = follow_return(model, eval_env)
+    assert outcome == "exited"
     assert after >= 45.0 and after > before + 10.0, (before, after)
