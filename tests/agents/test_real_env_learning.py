@@ -14,10 +14,13 @@ greedy episode tells what a policy does.
   output layer zeroed: u = 0, a = 0, no noise, no F training).
 - EN-GDPG (F) learns to drive at the top of lane 0's legal speed range while
   the lane commands are scripted (merge, then exit).
+- D3QN learns to merge and keep its speed (its lane part is read on 1 step
+  in 5, so the exit is not asked).
 - In the slow run, PAH-MLGAT learns to exit in the default traffic.
 
 Each learning test fails with a broken update: checked by hand with the reward
-sign flipped in the L TD target and with the actor loss's sign flipped.
+sign flipped in the DQN TD target (EG-GDDQN, D3QN) and with the actor loss's
+sign flipped (EN-GDPG).
 """
 
 from __future__ import annotations
@@ -251,3 +254,31 @@ def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
     after, outcome = follow_return(model, eval_env)
     assert outcome == "exited"
     assert after >= 45.0 and after > before + 10.0, (before, after)
+
+
+@pytest.mark.parametrize(
+    "seed", [2, pytest.param(1, marks=SLOW), pytest.param(4, marks=SLOW)]
+)
+def test_d3qn__learns_to_merge_and_keep_speed_on_the_tiny_road(seed) -> None:
+    # The flat baseline's lane part is read on 1 step in 5, so it seldom learns
+    # the exit in this budget (seed 4 does; 1 and 2 miss it), but it must learn
+    # to merge (untrained: seed 2 crashes, seed 1 stalls) and to keep its speed:
+    # after 10000 steps the greedy F return is 43–51.
+    env = tiny_env("D3QN", TINY_EXIT)
+    dqn = {
+        **FAST_LANE,
+        "gradient_steps": 1,
+        "exploration_steps": 4000,
+        "learning_starts": 500,
+        "gamma": 0.98,
+    }
+    model = ha.make_algorithm(
+        "D3QN", env, seed=seed, features_extractor_kwargs=SMALL_NETS, dqn=dqn
+    )
+    eval_env = tiny_env("D3QN", TINY_EXIT)
+    before = ha.evaluate(model, eval_env, n_episodes=1, seed=0)[0]
+    model.learn(10_000, progress_bar=False)
+    after = ha.evaluate(model, eval_env, n_episodes=1, seed=0)[0]
+    assert before["crash_rate"] + before["timeout_rate"] == 1.0
+    assert after["crash_rate"] + after["timeout_rate"] == 0.0
+    assert after["ep_reward_F"] >= 40.0, after
