@@ -41,3 +41,17 @@ def test_table_rows__imp_row_against_pah_dnn_and_bold_best():
     md = table.to_markdown(rows)
     assert "**90.00%**" in md and "<u>30.00%</u>" in md
     assert "+200.00%" in md
+
+
+def test_summarise__nan_episodes_skipped_and_nan_means_not_ranked():
+    nan = float("nan")
+    episodes = {
+        "PAH-DNN": _rows([0.0, 0.2], [1, 1], [nan, 50], [1, 1], [0, 0], [0, 0]),
+        "PAH-GCN": _rows([0.0, 0.0], [1, 1], [nan, nan], [1, 1], [0, 0], [0, 0]),
+        "PAH-MLGAT": _rows([0.4, 0.2], [0, 1], [60, 80], [1, 1], [0, 0], [0, 0]),
+    }
+    summary = table.summarise(episodes)
+    assert summary["PAH-DNN"]["travel_time"] == (50.0, 0.0)
+    assert str(summary["PAH-GCN"]["travel_time"][0]) == "nan"
+    md = table.to_markdown(table.table_rows(summary))
+    assert "**50**" in md and "<u>70</u>" in md

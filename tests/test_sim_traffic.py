@@ -160,6 +160,21 @@ def test_cav_still_driving_at_the_limit__times_out():
     assert sim.outcome_time[0] == pytest.approx(20.0)
 
 
+def test_cav_due_on_the_last_step__never_appears():
+    # E.g. a CAV waiting behind a stalled one that the time limit removes.
+    cfg = RampConfig(
+        hv_flows=(0.0, 0.0, 0.0), n_cavs=2, episode_seconds=5.0, cav_spawn_window=0
+    )
+    sim = RampSimulator(cfg)
+    sim.reset(0)
+    sim.spawn_time[1] = cfg.episode_seconds
+    while not sim.done:
+        report = sim.step(np.zeros(2), np.zeros(2, dtype=np.int64))
+    assert not report.appeared[1]
+    assert sim.outcome.tolist() == [Outcome.TIMEOUT, Outcome.PENDING]
+    assert np.isnan(sim.appear_time[1])
+
+
 def test_rear_ending_an_hv__crashes_the_cav_only():
     sim = RampSimulator(EMPTY)
     sim.reset(0)

@@ -52,20 +52,23 @@ def summarise(
 
     Returns:
         ``{algorithm: {metric: (mean, std)}}``; algorithms without rows are left
-        out.
+        out. An episode whose metric is NaN (no CAV it averages over) does not
+        count for that metric; NaN when no episode has it.
     """
     out = {}
     for algorithm, rows in episodes.items():
         if not rows:
             continue
-        out[algorithm] = {
-            m: (
-                float(np.mean([r[m] for r in rows])),
-                float(np.std([r[m] for r in rows])),
-            )
-            for m in TEST_METRICS
-        }
+        out[algorithm] = {m: _mean_std([r[m] for r in rows]) for m in TEST_METRICS}
     return out
+
+
+def _mean_std(values: Sequence[float]) -> tuple[float, float]:
+    finite = np.asarray(values, dtype=float)
+    finite = finite[~np.isnan(finite)]
+    if finite.size == 0:
+        return float("nan"), float("nan")
+    return float(np.mean(finite)), float(np.std(finite))
 
 
 def improvement(value: float, baseline: float, higher_is_better: bool) -> float:
@@ -119,10 +122,11 @@ def _ranks(rows: Sequence[Mapping]) -> dict[tuple[str, str], int]:
     algorithms = [r for r in rows if r["algorithm"] != "Imp."]
     for m in TEST_METRICS:
         sign = -1.0 if HIGHER_IS_BETTER[m] else 1.0
-        levels = sorted({sign * r[f"{m}_mean"] for r in algorithms})
+        ranked = [r for r in algorithms if not np.isnan(r[f"{m}_mean"])]
+        levels = sorted({sign * r[f"{m}_mean"] for r in ranked})
         if len(levels) < 2:
             continue  # all equal: nobody is best
-        for r in algorithms:
+        for r in ranked:
             rank = levels.index(sign * r[f"{m}_mean"])
             if rank < 2:
                 ranks[(r["algorithm"], m)] = rank

@@ -608,7 +608,9 @@ class RampSimulator:
         due = (self.outcome == int(Outcome.PENDING)) & (
             self.spawn_time <= self.time + 1e-9
         )
-        if not due.any():
+        # At the time limit the CAVs on the road have just been settled; one
+        # appearing now would end the episode without an outcome.
+        if self.time_over or not due.any():
             return appeared
         occ = occ or LaneOccupancy.of(self.state)
         for i in np.flatnonzero(due):
