@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from conftest import SMALL_NETS
 
 import hierarchical_agents as ha
 
@@ -60,9 +61,9 @@ TINY_EXIT: dict[str, Any] = {
     "reward": {"fast_lane_zone": 50.0, "slow_lane_zone": 280.0, "fast_lane_reward": 0},
 }
 
-#: Small nets and updates on every decision, for budgets of a few thousand steps.
-SMALL_NETS = {"features_dim": 32, "hidden_dim": 32}
-FAST_LANE = {
+#: Updates on every decision, for budgets of a few thousand steps (small nets:
+#: ``SMALL_NETS``).
+TINY_LANE = {
     "learning_rate": 1e-3,
     "learning_starts": 100,
     "train_freq": 1,
@@ -75,7 +76,7 @@ FAST_LANE = {
     "gamma": 0.9,
     "buffer_size": 20_000,
 }
-FAST_FOLLOW = {
+TINY_FOLLOW = {
     "actor_learning_rate": 1e-3,
     "critic_learning_rate": 1e-3,
     "learning_starts": 300,
@@ -191,7 +192,7 @@ def lane_learner(name: str, seed: int) -> tuple[Any, Any]:
         env,
         seed=seed,
         features_extractor_kwargs=SMALL_NETS,
-        lane=FAST_LANE,
+        lane=TINY_LANE,
         follow=FROZEN_FOLLOW,
     )
     head = model.follow_agent.actor.head[-1]
@@ -244,7 +245,7 @@ def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
         seed=seed,
         features_extractor_kwargs=SMALL_NETS,
         lane=FROZEN,
-        follow=FAST_FOLLOW,
+        follow=TINY_FOLLOW,
     )
     model.lane_agent.act = lambda obs, eps, rng: np.array(
         [scripted_lane(env.simulator, 180.0)]
@@ -267,7 +268,7 @@ def test_d3qn__learns_to_merge_and_keep_speed_on_the_tiny_road(seed) -> None:
     # after 10000 steps the greedy F return is 43–51.
     env = tiny_env("D3QN", TINY_EXIT)
     dqn = {
-        **FAST_LANE,
+        **TINY_LANE,
         "gradient_steps": 1,
         "exploration_steps": 4000,
         "learning_starts": 500,
