@@ -121,22 +121,8 @@ def main() -> None:
         ("MGAT", MGATExtractor),
         ("ML-MGAT", MLMGATExtractor),
     ):
-        lane = GDDQN(
-            space, 3, cls, {"dimension": "L"}, list(lp.net_arch), 7.5e-4, 0.99, 0.01
-        )
-        critic = {"dimension": "F", "features_dim": 128, "hidden_dim": 128}
-        follow = GDPG(
-            space,
-            cls,
-            {"dimension": "F"},
-            critic,
-            list(fp.actor_net_arch),
-            list(fp.critic_net_arch),
-            2.5e-5,
-            1e-4,
-            0.99,
-            0.005,
-        )
+        lane = GDDQN.from_hyperparams(space, 3, cls, {"dimension": "L"}, lp)
+        follow = GDPG.from_hyperparams(space, cls, {"dimension": "F"}, fp)
         t_l = median_ms(
             lambda lane=lane: lane.train_step(lane_buffer.sample(64, rng)),
             args.repeats,

@@ -472,3 +472,15 @@ def _torch_load(raw: bytes) -> Any:
 def cav_mask(obs: Mapping[str, np.ndarray]) -> np.ndarray:
     """[M] bool presence of the CAV slots in an observation."""
     return np.asarray(obs[CAV_MASK], dtype=bool)
+
+
+def shared_extractor_kwargs(kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
+    """A copy of the extractor kwargs every network shares (each sets ``dimension``).
+
+    Raises:
+        ValueError: if ``kwargs`` sets ``dimension``.
+    """
+    shared = dict(kwargs or {})
+    if "dimension" in shared:
+        raise ValueError("features_extractor_kwargs must not set 'dimension'")
+    return shared

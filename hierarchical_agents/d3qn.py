@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from hierarchical_agents.adapter import slot_outcomes, slot_rewards
-from hierarchical_agents.base import CAVAlgorithm, cav_mask
+from hierarchical_agents.base import CAVAlgorithm, cav_mask, shared_extractor_kwargs
 from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
 from hierarchical_agents.extractors import MLPExtractor
 from hierarchical_agents.gddqn import GDDQN
@@ -55,9 +55,7 @@ class D3QN(CAVAlgorithm):
             np.asarray(accelerations, dtype=np.float32), self.a_dec, self.a_acc
         )
         self.dqn_params = from_mapping(DQNHyperparams, dqn)
-        extractor_kwargs = dict(features_extractor_kwargs or {})
-        if "dimension" in extractor_kwargs:
-            raise ValueError("features_extractor_kwargs must not set 'dimension'")
+        extractor_kwargs = shared_extractor_kwargs(features_extractor_kwargs)
         self._params.update(
             accelerations=tuple(float(a) for a in accelerations),
             features_extractor_kwargs=extractor_kwargs,
@@ -65,16 +63,12 @@ class D3QN(CAVAlgorithm):
         )
         p = self.dqn_params
         self.n_actions = N_LANE_COMMANDS * len(self.accelerations)
-        self.agent = GDDQN(
+        self.agent = GDDQN.from_hyperparams(
             self.observation_space,
             self.n_actions,
             MLPExtractor,
             {**extractor_kwargs, "dimension": "L"},
-            list(p.net_arch),
-            p.learning_rate,
-            p.gamma,
-            p.tau,
-            p.max_grad_norm,
+            p,
             self.device,
         )
         self.epsilon = ExponentialSchedule(

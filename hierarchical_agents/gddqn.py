@@ -14,6 +14,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
 from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.hyperparams import DQNHyperparams
 from hierarchical_agents.policies import DuelingQNetwork
 
 
@@ -85,6 +86,30 @@ class GDDQN:
         self.q_net_target = copy.deepcopy(self.q_net).requires_grad_(False)
         self.optimizer = torch.optim.Adam(
             self.q_net.parameters(), lr=learning_rate, fused=True
+        )
+
+    @classmethod
+    def from_hyperparams(
+        cls,
+        observation_space: spaces.Dict,
+        n_actions: int,
+        features_extractor_class: type[BaseFeaturesExtractor],
+        features_extractor_kwargs: dict[str, Any],
+        params: DQNHyperparams,
+        device: torch.device | str = "cpu",
+    ) -> GDDQN:
+        """The networks and optimizer that ``params`` describe (see ``__init__``)."""
+        return cls(
+            observation_space,
+            n_actions,
+            features_extractor_class,
+            features_extractor_kwargs,
+            list(params.net_arch),
+            params.learning_rate,
+            params.gamma,
+            params.tau,
+            params.max_grad_norm,
+            device,
         )
 
     @torch.no_grad()

@@ -14,6 +14,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
 from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.hyperparams import DDPGHyperparams
 from hierarchical_agents.policies import Actor, Critic
 
 
@@ -84,6 +85,40 @@ class GDPG:
         )
         self.critic_optimizer = torch.optim.Adam(
             self.critic.parameters(), lr=critic_learning_rate, fused=True
+        )
+
+    @classmethod
+    def from_hyperparams(
+        cls,
+        observation_space: spaces.Dict,
+        features_extractor_class: type[BaseFeaturesExtractor],
+        features_extractor_kwargs: dict[str, Any],
+        params: DDPGHyperparams,
+        device: torch.device | str = "cpu",
+    ) -> GDPG:
+        """The networks and optimizers that ``params`` describe.
+
+        Args:
+            observation_space: the env's Dict observation space.
+            features_extractor_class: an extractor from ``extractors``.
+            features_extractor_kwargs: the actor extractor's keyword arguments;
+                the critic's are the same, ``params.critic_features_dim`` wide.
+            params: EN-GDPG hyperparameters.
+            device: torch device.
+        """
+        width = params.critic_features_dim
+        return cls(
+            observation_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            {**features_extractor_kwargs, "features_dim": width, "hidden_dim": width},
+            list(params.actor_net_arch),
+            list(params.critic_net_arch),
+            params.actor_learning_rate,
+            params.critic_learning_rate,
+            params.gamma,
+            params.tau,
+            device,
         )
 
     @torch.no_grad()

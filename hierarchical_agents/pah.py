@@ -33,7 +33,7 @@ from hierarchical_agents.adapter import (
     slot_rewards,
     with_lane_command,
 )
-from hierarchical_agents.base import CAVAlgorithm, cav_mask
+from hierarchical_agents.base import CAVAlgorithm, cav_mask, shared_extractor_kwargs
 from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
 from hierarchical_agents.extractors import MLMGATExtractor
 from hierarchical_agents.gddqn import GDDQN
@@ -84,9 +84,7 @@ class PAH(CAVAlgorithm):
         super().__init__(env, **kwargs)
         self.lane_params = from_mapping(DQNHyperparams, lane)
         self.follow_params = from_mapping(DDPGHyperparams, follow)
-        extractor_kwargs = dict(features_extractor_kwargs or {})
-        if "dimension" in extractor_kwargs:
-            raise ValueError("features_extractor_kwargs must not set 'dimension'")
+        extractor_kwargs = shared_extractor_kwargs(features_extractor_kwargs)
         self._params.update(
             features_extractor_class=features_extractor_class,
             features_extractor_kwargs=extractor_kwargs,
@@ -95,33 +93,19 @@ class PAH(CAVAlgorithm):
         )
         lp, fp = self.lane_params, self.follow_params
         space = self.observation_space
-        critic_width = {
-            "features_dim": fp.critic_features_dim,
-            "hidden_dim": fp.critic_features_dim,
-        }
-        self.lane_agent = GDDQN(
+        self.lane_agent = GDDQN.from_hyperparams(
             space,
             N_LANE_COMMANDS,
             features_extractor_class,
             {**extractor_kwargs, "dimension": "L"},
-            list(lp.net_arch),
-            lp.learning_rate,
-            lp.gamma,
-            lp.tau,
-            lp.max_grad_norm,
+            lp,
             self.device,
         )
-        self.follow_agent = GDPG(
+        self.follow_agent = GDPG.from_hyperparams(
             space,
             features_extractor_class,
             {**extractor_kwargs, "dimension": "F"},
-            {**extractor_kwargs, **critic_width, "dimension": "F"},
-            list(fp.actor_net_arch),
-            list(fp.critic_net_arch),
-            fp.actor_learning_rate,
-            fp.critic_learning_rate,
-            fp.gamma,
-            fp.tau,
+            fp,
             self.device,
         )
         self.epsilon = ExponentialSchedule(

@@ -37,6 +37,7 @@ from hierarchical_agents.benchmark.storage import (
     write_json,
     write_text,
 )
+from hierarchical_agents.callbacks import episode_ended
 from hierarchical_agents.evaluation import evaluate
 from hierarchical_agents.registry import (
     algorithm_env_config,
@@ -140,7 +141,7 @@ class EpisodeRecorder(BaseCallback):
         self._start = time.perf_counter()
 
     def _on_step(self) -> bool:
-        if not (self.locals.get("terminated") or self.locals.get("truncated")):
+        if not episode_ended(self):
             return True
         summary = dict(self.locals.get("episode_summary") or {})
         row = {"episode": float(self.model.num_episodes), **summary}
