@@ -125,8 +125,6 @@ class D3QN(CAVAlgorithm):
             for _ in range(p.gradient_steps):
                 batch = self.buffer.sample(p.batch_size, self.rng)
                 self._record_loss("loss", self.agent.train_step(batch))
-        if t % p.target_update_interval == 0:
-            self.agent.soft_update()
 
     def _exploration(self) -> dict[str, float]:
         return {"epsilon": self.epsilon(self.num_timesteps)}

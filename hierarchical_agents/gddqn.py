@@ -129,7 +129,11 @@ class GDDQN:
         return np.where(explore, random, greedy)
 
     def train_step(self, batch: GraphReplaySamples) -> float:
-        """One gradient step on a batch; returns the Huber TD loss."""
+        """One gradient step and soft target update; returns the Huber TD loss.
+
+        The target moves by τ after every update of the online network, as in
+        Algorithm 1.
+        """
         with torch.no_grad():
             target = double_dqn_target(
                 batch.rewards,
@@ -145,6 +149,7 @@ class GDDQN:
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), self.max_grad_norm)
         self.optimizer.step()
+        self.soft_update()
         return float(loss.item())
 
     def soft_update(self) -> None:

@@ -136,7 +136,11 @@ class GDPG:
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
     def train_step(self, batch: GraphReplaySamples) -> tuple[float, float]:
-        """One critic and one actor step; returns (critic loss, actor loss)."""
+        """One critic and actor step, then the soft target updates (Algorithm 1).
+
+        Returns:
+            (critic loss, actor loss).
+        """
         with torch.no_grad():
             next_obs, slots = batch.next_observations, batch.slots
             next_q = self.critic_target(
@@ -158,6 +162,7 @@ class GDPG:
         self.actor_optimizer.zero_grad()
         actor_loss.backward()
         self.actor_optimizer.step()
+        self.soft_update()
         return float(critic_loss.item()), float(actor_loss.item())
 
     def soft_update(self) -> None:

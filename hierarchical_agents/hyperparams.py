@@ -44,7 +44,8 @@ class DQNHyperparams:
         buffer_size: replay snapshots kept.
         batch_size: transitions per gradient step (Table III: 64).
         gamma: discount per decision (Table III: 0.99).
-        tau: soft update rate (Table III: 0.01).
+        tau: soft update rate, applied after every gradient step as in
+            Algorithm 1 (Table III: 0.01).
         exploration_initial: ε_0 (Table III: 0.6).
         exploration_final: ε_T (Table III: 0.02).
         exploration_steps: T [dimension steps] (Table III: 140000).
@@ -52,8 +53,6 @@ class DQNHyperparams:
         train_freq: steps between training calls (Table III's "time-step of
             current network update": 100).
         gradient_steps: gradient steps per training call.
-        target_update_interval: steps between soft target updates (Table III's
-            "time-step of target network update": 400).
         net_arch: hidden widths of the value and advantage streams.
         max_grad_norm: gradient clipping norm.
     """
@@ -69,12 +68,11 @@ class DQNHyperparams:
     learning_starts: int = 1_000
     train_freq: int = 100
     gradient_steps: int = 50
-    target_update_interval: int = 400
     net_arch: tuple[int, ...] = (64,)
     max_grad_norm: float = 10.0
 
     def __post_init__(self) -> None:
-        _check_positive(self, "batch_size", "train_freq", "target_update_interval")
+        _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
 
 
@@ -88,7 +86,8 @@ class DDPGHyperparams:
         buffer_size: replay snapshots kept.
         batch_size: transitions per gradient step (Table III: 64).
         gamma: discount per env step (Table III: 0.99).
-        tau: soft update rate (Table III: 0.005).
+        tau: soft update rate, applied after every gradient step as in
+            Algorithm 1 (Table III: 0.005).
         noise_initial: σ_0 in normalised action units u ∈ [−1, 1], which map
             to [a_dec, 0, a_acc] piecewise linearly (Table III: 0.5).
         noise_final: σ_T (Table III: 0.05).
@@ -96,8 +95,6 @@ class DDPGHyperparams:
         learning_starts: env steps before the first gradient step.
         train_freq: env steps between training calls (Table III: 200).
         gradient_steps: gradient steps (critic + actor) per training call.
-        target_update_interval: env steps between soft target updates (Table
-            III: 800).
         actor_net_arch: hidden widths of the actor head.
         critic_net_arch: hidden widths of the critic head (wider, §IV-C).
         critic_features_dim: width of the critic's extractor (the actor's is
@@ -116,13 +113,12 @@ class DDPGHyperparams:
     learning_starts: int = 5_000
     train_freq: int = 200
     gradient_steps: int = 50
-    target_update_interval: int = 800
     actor_net_arch: tuple[int, ...] = (64, 64)
     critic_net_arch: tuple[int, ...] = (256, 256)
     critic_features_dim: int = 128
 
     def __post_init__(self) -> None:
-        _check_positive(self, "batch_size", "train_freq", "target_update_interval")
+        _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "noise_steps", "gradient_steps")
 
 

@@ -4,7 +4,7 @@ Two dimensions learn in one loop, sharing parameters across CAVs:
 
 - L (lane changing): EG-GDDQN on the L graph; a slot's transition runs from
   one of its lane-decision steps to its next (Δ = 5 env steps), or to its final
-  outcome. Trained and target-updated on L steps (every Δ env steps).
+  outcome. Trained on L steps (every Δ env steps).
 - F (following): EN-GDPG on the F graph, one transition per slot and env step.
 
 Each env step the L network chooses every slot's lane command first; on the
@@ -287,8 +287,6 @@ class PAH(CAVAlgorithm):
                 critic_loss, actor_loss = self.follow_agent.train_step(batch)
                 self._record_loss("critic_loss_F", critic_loss)
                 self._record_loss("actor_loss_F", actor_loss)
-        if t % fp.target_update_interval == 0:
-            self.follow_agent.soft_update()
         if t % self.lane_decision_interval:
             return
         tl, lp = self.lane_steps, self.lane_params
@@ -300,8 +298,6 @@ class PAH(CAVAlgorithm):
             for _ in range(lp.gradient_steps):
                 batch = self.lane_buffer.sample(lp.batch_size, self.rng)
                 self._record_loss("loss_L", self.lane_agent.train_step(batch))
-        if tl % lp.target_update_interval == 0:
-            self.lane_agent.soft_update()
 
     def _exploration(self) -> dict[str, float]:
         return {

@@ -216,3 +216,23 @@ def test_trajectories__recorded_when_asked():
     assert traj["t"].max() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="record_trajectories"):
         MixedAutonomyRampEnv().trajectories()
+
+
+def test_time_limit__timed_out_cavs_stay_in_the_final_observation():
+    # A learner bootstraps a truncated transition from the final observation,
+    # so a CAV still driving at the time limit must still be in it.
+    env = MixedAutonomyRampEnv(config={"episode_seconds": 8.0, "cav_spawn_window": 4.0})
+    env.reset(seed=0)
+    m = env.cfg.n_cavs
+    keep = {"lane": np.ones(m, dtype=np.int64), "accel": np.zeros(m)}
+    while True:
+        obs, _, terminated, truncated, info = env.step(keep)
+        if terminated or truncated:
+            break
+    assert truncated
+    timed_out = np.array(info["outcome"]) == "timeout"
+    assert timed_out.any()
+    assert obs["node_mask"][:m][timed_out].all()
+    assert obs["cav_mask"][timed_out].all()
+    assert (obs["nodes_F"][:m][timed_out] != 0.0).any(axis=1).all()
+    assert info["done_slots"][timed_out].all()

@@ -541,8 +541,12 @@ class RampSimulator:
         new[crashed | (unmerged_end & (x < cfg.diverge_start))] = int(Outcome.CRASHED)
         self.outcome[settle] = new[settle]
         self.outcome_time[settle] = self.time
-        s.active[:m][settle] = False
-        s.uid[:m][settle] = -1
+        # A CAV that times out stays where it is: the episode is over, and its
+        # final observation must show it (a learner bootstraps a truncation
+        # from it). Every other outcome takes the CAV off the road.
+        leave = settle & (new != int(Outcome.TIMEOUT))
+        s.active[:m][leave] = False
+        s.uid[:m][leave] = -1
         occ = LaneOccupancy.of(s)
         return n_hv_hv, occ
 

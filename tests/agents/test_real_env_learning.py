@@ -68,8 +68,7 @@ TINY_LANE = {
     "learning_starts": 100,
     "train_freq": 1,
     "gradient_steps": 4,
-    "target_update_interval": 1,
-    "tau": 0.05,
+    "tau": 0.0125,  # after each of the 4 gradient steps: ≈ 0.05 per L step
     "exploration_initial": 1.0,
     "exploration_final": 0.05,
     "exploration_steps": 600,
@@ -82,7 +81,6 @@ TINY_FOLLOW = {
     "learning_starts": 300,
     "train_freq": 1,
     "gradient_steps": 1,
-    "target_update_interval": 1,
     "tau": 0.05,
     "noise_initial": 0.5,
     "noise_final": 0.05,

@@ -6,7 +6,7 @@ from conftest import SMALL_NETS
 from fake_ramp_env import FakeRampEnv
 from torch import nn
 
-from hierarchical_agents import GDPG, MLPExtractor
+from hierarchical_agents import GDDQN, GDPG, MLPExtractor
 from hierarchical_agents.buffers import GraphReplaySamples
 from hierarchical_agents.gddqn import double_dqn_target
 from hierarchical_agents.gdpg import ddpg_critic_target
@@ -69,6 +69,7 @@ def test_ddpg_actor_step__moves_action_up_the_critic() -> None:
         0.01,
     )
     agent.critic.head = PeakAt(0.3)
+    agent.critic_target.head = PeakAt(0.3)
     obs, _ = env.reset(seed=0)
     one = {k: torch.as_tensor(np.asarray(obs[k], np.float32))[None] for k in obs}
     batch = GraphReplaySamples(
@@ -84,3 +85,57 @@ def test_ddpg_actor_step__moves_action_up_the_critic() -> None:
         agent.train_step(batch)
     after = abs(agent.actor(one)[0, 0].item() - 0.3)
     assert after < before / 2
+
+
+def _one_sample_batch(env: FakeRampEnv, action: torch.Tensor) -> GraphReplaySamples:
+    obs, _ = env.reset(seed=0)
+    one = {k: torch.as_tensor(np.asarray(obs[k], np.float32))[None] for k in obs}
+    return GraphReplaySamples(
+        observations=one,
+        slots=torch.tensor([0]),
+        actions=action,
+        next_observations=one,
+        rewards=torch.tensor([1.0]),
+        dones=torch.tensor([0.0]),
+    )
+
+
+def _assert_polyak(target: nn.Module, old: list, online: nn.Module, tau: float):
+    params = zip(target.parameters(), old, online.parameters(), strict=True)
+    moved = False
+    for got, before, now in params:
+        torch.testing.assert_close(got, (1 - tau) * before + tau * now)
+        moved |= not torch.equal(got, before)
+    assert moved
+
+
+def test_train_step__moves_the_targets_by_tau_after_every_update() -> None:
+    # Algorithm 1: θ⁻ ← τθ + (1 − τ)θ⁻ right after each online update.
+    torch.manual_seed(0)
+    env = FakeRampEnv()
+    space, tau = env.observation_space, 0.1
+    dqn = GDDQN(
+        space, 3, MLPExtractor, {"dimension": "L", **SMALL_NETS}, [32], 1e-2, 0.9, tau
+    )
+    ddpg = GDPG(
+        space,
+        MLPExtractor,
+        {"dimension": "F", **SMALL_NETS},
+        {"dimension": "F", **SMALL_NETS},
+        [32],
+        [32],
+        1e-2,
+        1e-2,
+        0.9,
+        tau,
+    )
+    for _ in range(2):
+        old_q = [p.detach().clone() for p in dqn.q_net_target.parameters()]
+        dqn.train_step(_one_sample_batch(env, torch.tensor([1])))
+        _assert_polyak(dqn.q_net_target, old_q, dqn.q_net, tau)
+
+        old_actor = [p.detach().clone() for p in ddpg.actor_target.parameters()]
+        old_critic = [p.detach().clone() for p in ddpg.critic_target.parameters()]
+        ddpg.train_step(_one_sample_batch(env, torch.tensor([0.2])))
+        _assert_polyak(ddpg.actor_target, old_actor, ddpg.actor, tau)
+        _assert_polyak(ddpg.critic_target, old_critic, ddpg.critic, tau)
