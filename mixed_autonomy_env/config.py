@@ -79,6 +79,8 @@ class RewardConfig:
         exit_bonus: L reward when the CAV exits [once].
         missed_exit_penalty: L penalty when it misses the exit [once].
         lane_crash_penalty: L penalty when it crashes [once].
+        lane_timeout_penalty: L penalty when it is still driving at the time
+            limit [once]; the paper has none (0).
         c2: C2, base of the F safety term (> 1) [].
         follow_safety_weight: w_F, F safety penalty per same-lane neighbour at
             κ = 1 [per step].
@@ -91,6 +93,8 @@ class RewardConfig:
         comfort_penalty: w5 of f5 [per (m/s^2) per step].
         energy_penalty: w6 of f6 [per MJ].
         follow_crash_penalty: F penalty when the CAV crashes [once].
+        follow_timeout_penalty: F penalty when it is still driving at the time
+            limit [once]; the paper has none (0).
     """
 
     c1: float = 3.0
@@ -104,6 +108,7 @@ class RewardConfig:
     exit_bonus: float = 25.0
     missed_exit_penalty: float = 25.0
     lane_crash_penalty: float = 50.0
+    lane_timeout_penalty: float = 0.0
     c2: float = 3.0
     follow_safety_weight: float = 0.25
     lane_speed_ranges: tuple[tuple[float, float], ...] = (
@@ -117,6 +122,7 @@ class RewardConfig:
     comfort_penalty: float = 0.1
     energy_penalty: float = 10.0
     follow_crash_penalty: float = 50.0
+    follow_timeout_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         positive = {"fast_lane_zone", "slow_lane_zone", "lane_change_window"}
@@ -181,6 +187,8 @@ class RampConfig:
         lane_decision_interval: Δ, steps between lane decisions of a CAV.
         episode_seconds: Time limit of an episode [s].
         graph: Observation graph mode, ``"multilevel"`` or ``"basic"``.
+        route_features: Add each CAV's distances to the acceleration-lane end
+            and to the diverge point to the node features (not in the paper).
         record_trajectories: Keep every vehicle's (t, x, lane, v) history.
         graph_params: Graph thresholds and weight constants.
         reward: Every reward constant.
@@ -208,6 +216,7 @@ class RampConfig:
     lane_decision_interval: int = 5
     episode_seconds: float = 150.0
     graph: str = "multilevel"
+    route_features: bool = False
     record_trajectories: bool = False
     graph_params: GraphConfig = field(default_factory=GraphConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -240,8 +249,9 @@ class RampConfig:
         _check_int(self, "lane_decision_interval", 1, None)
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")
-        if not isinstance(self.record_trajectories, bool):
-            raise ValueError("record_trajectories must be a bool")
+        for name in ("route_features", "record_trajectories"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}={getattr(self, name)!r}: must be a bool")
         for name, cls in (("graph_params", GraphConfig), ("reward", RewardConfig)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__} or a mapping")

@@ -21,7 +21,8 @@ L terms (names in :data:`L_TERMS`):
   within ``slow_lane_zone`` metres before the diverge point.
 - ``lane_change`` (f3, comfort): −w3·(lane changes started in the last
   ``lane_change_window`` seconds), see :class:`LaneChangeHistory`.
-- ``exit``, ``missed_exit``, ``crash``: on the step the outcome becomes final.
+- ``exit``, ``missed_exit``, ``crash``, ``timeout``: on the step the outcome
+  becomes final (``timeout``: still driving at the time limit).
 
 F terms (names in :data:`F_TERMS`):
 
@@ -32,7 +33,7 @@ F terms (names in :data:`F_TERMS`):
   −``speed_range_penalty`` per m/s outside.
 - ``comfort`` (f5): −w5·max(|a| − a_comfort, 0).
 - ``energy`` (f6): −w6·E, E the step's tractive energy [MJ].
-- ``crash``: on the step the CAV crashes.
+- ``crash``: on the step the CAV crashes; ``timeout``: at the time limit.
 """
 
 from __future__ import annotations
@@ -70,9 +71,10 @@ L_TERMS = (
     "exit",
     "missed_exit",
     "crash",
+    "timeout",
 )
 """Names of the L-dimension reward terms (``L/<name>`` in ``reward_terms``)."""
-F_TERMS = ("safety", "speed", "comfort", "energy", "crash")
+F_TERMS = ("safety", "speed", "comfort", "energy", "crash", "timeout")
 """Names of the F-dimension reward terms (``F/<name>`` in ``reward_terms``)."""
 
 LANE_SAFETY_NEIGHBOURS = (1, 2, 4, 5)
@@ -174,6 +176,7 @@ def lane_reward_terms(
         "missed_exit": (ended & (outcome == Outcome.MISSED_EXIT))
         * -r.missed_exit_penalty,
         "crash": (ended & (outcome == Outcome.CRASHED)) * -r.lane_crash_penalty,
+        "timeout": (ended & (outcome == Outcome.TIMEOUT)) * -r.lane_timeout_penalty,
     }
 
 
@@ -228,6 +231,7 @@ def follow_reward_terms(
         "comfort": drove * (-r.comfort_penalty * harsh),
         "energy": drove * (-r.energy_penalty / _JOULES_PER_MJ * energy),
         "crash": (ended & (outcome == Outcome.CRASHED)) * -r.follow_crash_penalty,
+        "timeout": (ended & (outcome == Outcome.TIMEOUT)) * -r.follow_timeout_penalty,
     }
 
 

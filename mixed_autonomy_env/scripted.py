@@ -3,7 +3,12 @@
 A :class:`ScriptedDriver` reads the simulator's state and returns the commands
 of every CAV slot. Its longitudinal control is IDM toward a per-lane cruise
 speed behind the leaders of its current and target lanes; it changes lanes
-only into a gap that MOBIL's safety criterion accepts.
+only into a gap that MOBIL's safety criterion accepts. :meth:`ScriptedDriver.act`
+returns the lane command as the paper's a_L (−1 left, 0 keep, +1 right);
+:meth:`ScriptedDriver.env_action` returns the centralised env's action.
+:class:`ScriptedPolicy` gives a driver the ``predict`` of a trained model, so
+the benchmark tests it like one (the rule-based row of Table IV). It reads the
+simulator's state, not the observation: a privileged, not a learned, driver.
 
 Plans:
     ``"fast_lane"``: merge, move to the fast lane, come back to the slow lane
@@ -14,6 +19,8 @@ Plans:
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -110,6 +117,16 @@ class ScriptedDriver:
             accel = np.where(pull_ahead, faster, accel)
         return accel, command
 
+    def env_action(self, sim: RampSimulator) -> dict[str, np.ndarray]:
+        """:meth:`act` as the centralised env's action.
+
+        Returns:
+            ``{"lane": [M] int64 in {0 left, 1 keep, 2 right}, "accel": [M]
+            m/s^2}``.
+        """
+        accel, command = self.act(sim)
+        return {"lane": command + 1, "accel": accel}
+
     def _cruise_speed(self, lane: np.ndarray) -> np.ndarray:
         main = self.cruise_speeds[np.clip(lane, SLOW_LANE, FAST_LANE)]
         return np.where(lane == AUX_LANE, self.ramp_speed, main)
@@ -158,3 +175,32 @@ class ScriptedDriver:
             acc(self.driver, s.x, s.speed, target_speed, ego, front_next),
         )
         return np.clip(a, cfg.cav_accel_min, cfg.cav_accel_max)
+
+
+class ScriptedPolicy:
+    """A :class:`ScriptedDriver` behind the ``predict`` of a trained model.
+
+    Args:
+        env: The centralised env it drives (``MixedAutonomyRampEnv``, possibly
+            wrapped); the driver reads its simulator.
+        plan: One of :data:`PLANS`.
+        **driver_kwargs: Other :class:`ScriptedDriver` arguments.
+    """
+
+    def __init__(self, env: Any, plan: str = "slow_lane", **driver_kwargs: Any):
+        self.env = env
+        self.driver = ScriptedDriver(plan, **driver_kwargs)
+        self.n_cavs = env.unwrapped.cfg.n_cavs
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        deterministic: bool = True,
+        lane_decision: Any = None,
+    ) -> tuple[dict[str, np.ndarray], Any]:
+        """The driver's action for the env's current state (SB3 signature).
+
+        The observation is not read: the driver sees the simulator.
+        """
+        return self.driver.env_action(self.env.unwrapped.simulator), state

@@ -19,6 +19,7 @@ TINY = [
     "PAH-DNN",
     "PAH-MLGAT",
     "D3QN",
+    "Rule-based",
     "--train-episodes",
     "1",
     "--test-episodes",
@@ -59,7 +60,12 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
     out, proc = first_run
     with open(out / "table_iv.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert [r["algorithm"] for r in rows] == ["PAH-DNN", "PAH-MLGAT", "Imp."]
+    assert [r["algorithm"] for r in rows] == [
+        "PAH-DNN",
+        "PAH-MLGAT",
+        "Imp.",
+        "Rule-based",
+    ]
     for metric in (
         "success_rate",
         "n_braking",
@@ -75,6 +81,12 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
             assert np.isfinite(values).all()
     markdown = (out / "table_iv.md").read_text()
     assert "| PAH-MLGAT |" in markdown and "| Imp. |" in markdown
+    assert "| Rule-based (not learned) |" in markdown
+    rule_based = out / "cells" / "Rule-based" / "seed_0"
+    assert (rule_based / "result.json").exists()
+    assert not (rule_based / "model.zip").exists()  # nothing is trained
+    with open(rule_based / "test_episodes.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 2
     assert "p_success" in proc.stdout  # the table is printed
 
 

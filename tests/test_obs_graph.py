@@ -12,7 +12,9 @@ from mixed_autonomy_env.observation import (
     BASIC_FEATURES,
     F_FEATURES,
     L_FEATURES,
+    ROUTE_SCALE,
     build_observation,
+    feature_names,
     node_slots,
     observation_spaces,
 )
@@ -156,6 +158,41 @@ def test_features__multilevel_normalisation_and_lane_command():
     assert cav[names.index("a_L")] == 1.0 and hv[names.index("a_L")] == 0.0
     assert hv[names.index("l")] == pytest.approx(-0.5)
     assert obs["nodes_L"][0, list(L_FEATURES).index("kappa_1")] == -1.0
+
+
+@pytest.mark.parametrize("graph", ["multilevel", "basic"])
+def test_route_features__distances_to_the_merge_end_and_the_diverge(graph):
+    cfg = RampConfig(n_cavs=M, max_vehicles=N, graph=graph, route_features=True)
+    # CAV 0 on the acceleration lane, CAV 1 before the diverge, one HV.
+    state = make_state(
+        [(0, 135.0, -1, 15.0), (1, 800.0, 0, 20.0)], [(5, 500.0, 1, 18.0)]
+    )
+    obs = observe(state, cfg, command=np.array([0, 1, 0]))
+    spaces = observation_spaces(cfg)
+    for key in ("nodes_L", "nodes_F"):
+        assert spaces[key].contains(obs[key])
+    for key, names in zip(
+        ("nodes_L", "nodes_F"), feature_names(graph, True), strict=True
+    ):
+        nodes = obs[key]
+        merge, diverge = names.index("d_merge"), names.index("d_diverge")
+        assert nodes[0, merge] == pytest.approx((260.0 - 135.0) / ROUTE_SCALE)
+        assert nodes[0, diverge] == 1.0  # 765 m away: clipped
+        assert nodes[1, merge] == -1.0  # long past the merge end
+        assert nodes[1, diverge] == pytest.approx(100.0 / ROUTE_SCALE)
+        assert not nodes[node_of(state, 5), [merge, diverge]].any()  # HV
+        assert not nodes[2].any()  # absent CAV slot
+    # The other features are untouched; a_L stays last in nodes_F.
+    plain = observe(
+        state, RampConfig(n_cavs=M, max_vehicles=N, graph=graph), np.array([0, 1, 0])
+    )
+    names_l, names_f = feature_names(graph, True)
+    keep_l = [i for i, n in enumerate(names_l) if not n.startswith("d_")]
+    keep_f = [i for i, n in enumerate(names_f) if not n.startswith("d_")]
+    np.testing.assert_array_equal(obs["nodes_L"][:, keep_l], plain["nodes_L"])
+    np.testing.assert_array_equal(obs["nodes_F"][:, keep_f], plain["nodes_F"])
+    if graph == "multilevel":
+        assert names_f[-1] == "a_L" and obs["nodes_F"][1, -1] == 1.0
 
 
 def test_basic_mode__binary_both_ways_with_self_loops_and_same_graphs():

@@ -12,6 +12,9 @@ A cell's folder holds everything it produced::
         result.json                  written last: the cell is finished
         error.txt                    the traceback, if the cell failed
 
+The rule-based row (``profiles.RULE_BASED``) is not trained: its cell tests the
+scripted driver on the seed's test episodes and writes no model.
+
 Every file is written atomically, so an interrupted run leaves either the old
 or the new version. Rerunning a finished cell returns its ``result.json``;
 rerunning an unfinished one resumes from its last checkpoint.
@@ -23,6 +26,7 @@ import csv
 import io
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +35,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
+from hierarchical_agents.benchmark.profiles import RULE_BASED, RULE_BASED_PLAN
 from hierarchical_agents.benchmark.storage import (
     read_json,
     write_atomically,
@@ -45,6 +50,7 @@ from hierarchical_agents.registry import (
     make_algorithm,
 )
 from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env.scripted import ScriptedPolicy
 
 TEST_SEED_BASE = 1_000_000
 """Test episodes use seeds from here on; training episode k of seed s uses
@@ -213,15 +219,18 @@ def run_cell(spec: CellSpec) -> CellResult:
 
 def make_env(spec: CellSpec, record_trajectories: bool = False) -> MixedAutonomyRampEnv:
     """The env of a cell: what its algorithm needs plus the extra config."""
+    needs = {} if spec.algorithm == RULE_BASED else algorithm_env_config(spec.algorithm)
     config = {
         **spec.env_config,
-        **algorithm_env_config(spec.algorithm),
+        **needs,
         "record_trajectories": record_trajectories,
     }
     return MixedAutonomyRampEnv(config=config)
 
 
 def _train_and_test(spec: CellSpec) -> CellResult:
+    if spec.algorithm == RULE_BASED:
+        return _test_rule_based(spec)
     folder = spec.folder
     env = make_env(spec)
     checkpoint = folder / "checkpoint.zip"
@@ -258,13 +267,7 @@ def _train_and_test(spec: CellSpec) -> CellResult:
         write_atomically(folder / "model.zip", model.save)
 
     start = time.perf_counter()
-    test_rows, trajectories = _test(model, spec)
-    write_csv(folder / "test_episodes.csv", test_rows)
-    median = _median_episode(test_rows)
-    write_atomically(
-        folder / "median_trajectories.npz",
-        lambda tmp: _save_npz(tmp, trajectories[median]),
-    )
+    _test_and_write(spec, lambda env: model)
     return CellResult(
         algorithm=spec.algorithm,
         seed=spec.seed,
@@ -277,9 +280,41 @@ def _train_and_test(spec: CellSpec) -> CellResult:
     )
 
 
-def _test(model, spec: CellSpec) -> tuple[list[dict[str, float]], list[dict]]:
-    """Greedy test episodes on seeds disjoint from training; keep trajectories."""
+def _test_rule_based(spec: CellSpec) -> CellResult:
+    """The rule-based row: no training, the scripted driver tested."""
+    start = time.perf_counter()
+    write_csv(spec.folder / "train_episodes.csv", [])
+    _test_and_write(spec, lambda env: ScriptedPolicy(env, RULE_BASED_PLAN))
+    return CellResult(
+        algorithm=spec.algorithm,
+        seed=spec.seed,
+        status="done",
+        test_seconds=time.perf_counter() - start,
+    )
+
+
+def _test_and_write(spec: CellSpec, policy_for: Callable[[Any], Any]) -> None:
+    """Test, then write ``test_episodes.csv`` and the median trajectories.
+
+    Args:
+        spec: The cell.
+        policy_for: Builds the tested policy for the test env (a trained model
+            ignores the env; the scripted driver reads its simulator).
+    """
     env = make_env(spec, record_trajectories=True)
+    test_rows, trajectories = _test(policy_for(env), env, spec)
+    write_csv(spec.folder / "test_episodes.csv", test_rows)
+    median = _median_episode(test_rows)
+    write_atomically(
+        spec.folder / "median_trajectories.npz",
+        lambda tmp: _save_npz(tmp, trajectories[median]),
+    )
+
+
+def _test(
+    model: Any, env: MixedAutonomyRampEnv, spec: CellSpec
+) -> tuple[list[dict[str, float]], list[dict]]:
+    """Greedy test episodes on seeds disjoint from training; keep trajectories."""
     rows, trajectories = [], []
     for k in range(spec.test_episodes):
         (row,) = evaluate(model, env, n_episodes=1, seed=spec.test_seed + k)

@@ -23,8 +23,9 @@ from tqdm.auto import tqdm
 from hierarchical_agents.benchmark.backends import BACKENDS, default_workers, runner
 from hierarchical_agents.benchmark.cell import CellSpec
 from hierarchical_agents.benchmark.profiles import (
-    ALL_ALGORITHMS,
+    ALL_ROWS,
     PROFILES,
+    RULE_BASED,
     exploration_overrides,
     get_profile,
 )
@@ -39,7 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--profile", choices=list(PROFILES), default="smoke")
     p.add_argument(
-        "--algos", nargs="+", choices=ALL_ALGORITHMS, help="default: all six"
+        "--algos",
+        nargs="+",
+        choices=ALL_ROWS,
+        help=f"default: the six algorithms and {RULE_BASED!r} (not learned)",
     )
     p.add_argument("--seeds", nargs="+", type=int, help="default: the profile's")
     p.add_argument("--out", type=Path, help="output folder (default results/<profile>)")
@@ -92,7 +96,7 @@ def parse_assignments(
         if not sep or not target:
             raise ValueError(f"{what} {item!r}: expected [ALGO:]KEY=VALUE")
         algorithm, colon, key = target.rpartition(":")
-        if colon and algorithm not in ALL_ALGORITHMS:
+        if colon and algorithm not in ALL_ROWS:
             raise ValueError(f"{what} {item!r}: unknown algorithm {algorithm!r}")
         out.append((algorithm or None, key.split("."), _value(value)))
     return out

@@ -14,6 +14,18 @@ PAPER_EPISODES = 1000
 ALL_ALGORITHMS = tuple(ALGORITHMS)
 """Table II's six algorithms, in its order."""
 
+RULE_BASED = "Rule-based"
+"""Table IV's reference row, not learned: the ``slow_lane`` plan of
+``mixed_autonomy_env.scripted`` (merge, keep lane 0, exit), tested on the same
+episodes as the algorithms. It reads the simulator's state, not the graph."""
+
+RULE_BASED_PLAN = "slow_lane"
+"""The scripted plan of the rule-based row (the best in the default traffic,
+docs/environment.md § "Feasibility")."""
+
+ALL_ROWS = (*ALL_ALGORITHMS, RULE_BASED)
+"""What a profile may run: the six algorithms and the rule-based row."""
+
 
 @dataclass(frozen=True)
 class Profile:
@@ -21,7 +33,8 @@ class Profile:
 
     Attributes:
         name: Profile name.
-        algorithms: Algorithms of Table II to run.
+        algorithms: Algorithms of Table II to run, and ``RULE_BASED`` for the
+            rule-based reference row (tested on each seed's test episodes).
         seeds: Training seeds; one cell per algorithm and seed.
         train_episodes: Training episodes per cell.
         test_episodes: Greedy test episodes per trained model (the paper: 10).
@@ -45,10 +58,10 @@ class Profile:
         return replace(self, **changes)
 
     def __post_init__(self) -> None:
-        unknown = sorted(set(self.algorithms) - set(ALL_ALGORITHMS))
+        unknown = sorted(set(self.algorithms) - set(ALL_ROWS))
         if unknown:
             raise ValueError(
-                f"unknown algorithm(s) {unknown}; valid names: {list(ALL_ALGORITHMS)}"
+                f"unknown algorithm(s) {unknown}; valid names: {list(ALL_ROWS)}"
             )
         if not self.algorithms or not self.seeds:
             raise ValueError("a profile needs at least one algorithm and one seed")
@@ -61,7 +74,7 @@ class Profile:
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
         "smoke",
-        ALL_ALGORITHMS,
+        ALL_ROWS,
         seeds=(0,),
         train_episodes=10,
         test_episodes=10,
@@ -69,14 +82,14 @@ PROFILES: dict[str, Profile] = {
     ),
     "quick": Profile(
         "quick",
-        ALL_ALGORITHMS,
+        ALL_ROWS,
         seeds=(0, 1, 2),
         train_episodes=100,
         checkpoint_every=10,
     ),
     "paper": Profile(
         "paper",
-        ALL_ALGORITHMS,
+        ALL_ROWS,
         seeds=(0, 1, 2, 3, 4),
         train_episodes=PAPER_EPISODES,
         checkpoint_every=25,
@@ -103,7 +116,7 @@ def exploration_overrides(algorithm: str, profile: Profile) -> dict[str, Any]:
 
     Returns ``{}`` when the profile does not scale exploration.
     """
-    if not profile.scale_exploration:
+    if not profile.scale_exploration or algorithm == RULE_BASED:
         return {}
     fraction = min(1.0, profile.train_episodes / PAPER_EPISODES)
     lane_steps = max(1, round(DQNHyperparams().exploration_steps * fraction))

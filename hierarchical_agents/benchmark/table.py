@@ -4,7 +4,8 @@
 ``Imp.`` row follows each graph algorithm: the relative improvement of μ and of
 σ over PAH-DNN, signed so that positive is better (higher success and rewards,
 fewer brakings, shorter travel, less energy; a smaller σ). The best μ of each
-column is in bold, the second best underlined, as in the paper.
+column is in bold, the second best underlined, as in the paper; the rule-based
+reference row (not learned) is shown but not ranked.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from hierarchical_agents.benchmark.cell import TEST_METRICS
+from hierarchical_agents.benchmark.profiles import RULE_BASED
 
 ZERO = 1e-6
 """Baseline magnitudes below this give no relative improvement (NaN)."""
@@ -119,7 +121,7 @@ def to_csv(rows: Sequence[Mapping]) -> str:
 def _ranks(rows: Sequence[Mapping]) -> dict[tuple[str, str], int]:
     """Rank (0 best, 1 second; ties share one) of each algorithm's μ per metric."""
     ranks = {}
-    algorithms = [r for r in rows if r["algorithm"] != "Imp."]
+    algorithms = [r for r in rows if r["algorithm"] not in ("Imp.", RULE_BASED)]
     for m in TEST_METRICS:
         sign = -1.0 if HIGHER_IS_BETTER[m] else 1.0
         ranked = [r for r in algorithms if not np.isnan(r[f"{m}_mean"])]
@@ -142,6 +144,8 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
     ranks = _ranks(rows)
     for row in rows:
         cells = [row["algorithm"]]
+        if row["algorithm"] == RULE_BASED:
+            cells = [f"{RULE_BASED} (not learned)"]
         for m in TEST_METRICS:
             mean, std = row[f"{m}_mean"], row[f"{m}_std"]
             if row["algorithm"] == "Imp.":

@@ -25,6 +25,14 @@ Basic mode (``"basic"``, §III-A): both graphs carry the features
 CAV ← any vehicle on the same or an adjacent lane with ``Δd < basic_distance``
 (CAV–CAV edges come both ways), no HV–HV edges, self-loops.
 
+Route features (``cfg.route_features``, off in the paper's setting): two more
+columns on every node matrix (before a_L in ``nodes_F``), the distance of a CAV
+to the end of the acceleration lane and to the diverge point, ``(merge_end − x)
+/ ROUTE_SCALE`` and ``(diverge_end − x) / ROUTE_SCALE`` (0 for HVs). They are the
+two deadlines of the task; without them the L network must read them off the
+position x / road_length, where the merge end (0.26) and the diverge point (0.9)
+are thin slivers of the input.
+
 Normalisation (every feature in [−1, 1], clipped): speeds / ``speed_limit``,
 longitudinal position / ``road_length``, lane numbers / 2 (the auxiliary lane
 is −0.5), road segment id / 4, κ as it is, I = 1 for a CAV and 0 for an HV,
@@ -54,6 +62,10 @@ F_FEATURES = ("v", "y", "l", "kappa_1", "kappa_4", "I", "a_L")
 """Columns of ``nodes_F`` in multilevel mode (a_L last)."""
 BASIC_FEATURES = ("V", "X", "Y", "R", "L", "I", *KAPPA_FEATURES)
 """Columns of both node matrices in basic mode."""
+ROUTE_FEATURES = ("d_merge", "d_diverge")
+"""Route columns (``cfg.route_features``): distances to the two deadlines."""
+ROUTE_SCALE = 250.0
+"""Distance [m] that a route feature of 1 stands for (farther clips to 1)."""
 SEGMENTS = ("on_ramp", "merge", "main", "diverge", "downstream")
 """Road segments of feature R, upstream to downstream (id = index)."""
 
@@ -62,16 +74,23 @@ _N_TABLE = len(_TABLE_FEATURES)
 _F_COLUMNS = [_TABLE_FEATURES.index(name) for name in F_FEATURES]
 
 
-def feature_names(graph: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def feature_names(
+    graph: str, route_features: bool = False
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """Column names of ``(nodes_L, nodes_F)`` for a graph mode.
+
+    Args:
+        graph: ``"multilevel"`` or ``"basic"``.
+        route_features: Whether the :data:`ROUTE_FEATURES` are added.
 
     Raises:
         ValueError: For a mode other than ``"multilevel"`` or ``"basic"``.
     """
+    route = ROUTE_FEATURES if route_features else ()
     if graph == "multilevel":
-        return L_FEATURES, F_FEATURES
+        return (*L_FEATURES, *route), (*F_FEATURES[:-1], *route, F_FEATURES[-1])
     if graph == "basic":
-        return BASIC_FEATURES, BASIC_FEATURES
+        return (*BASIC_FEATURES, *route), (*BASIC_FEATURES, *route)
     raise ValueError(f"graph={graph!r}: allowed values are ('multilevel', 'basic')")
 
 
@@ -81,7 +100,7 @@ def observation_spaces(cfg: RampConfig) -> dict[str, spaces.Space]:
     The env adds ``ego`` or ``cav_mask`` to these.
     """
     n = cfg.max_vehicles
-    f_l, f_f = (len(names) for names in feature_names(cfg.graph))
+    f_l, f_f = (len(names) for names in feature_names(cfg.graph, cfg.route_features))
     return {
         "nodes_L": spaces.Box(-1.0, 1.0, (n, f_l), np.float32),
         "adj_L": spaces.Box(0.0, 1.0, (n, n), np.float32),
@@ -169,6 +188,7 @@ def build_observation(
         rows[:m, 10] = last_lane_command
     np.clip(table, -1.0, 1.0, out=table)
     nodes = table[slots]
+    route = _route_columns(state, slots, cfg) if cfg.route_features else None
 
     s = np.maximum(slots, 0)
     rel = _CavRelations(
@@ -177,9 +197,14 @@ def build_observation(
     g = cfg.graph_params
     if basic:
         adj_l = rel.adjacency((rel.same | rel.adjacent) & (rel.dx < g.basic_distance))
+        if route is not None:
+            nodes = np.concatenate([nodes, route], axis=1)
         nodes_l, nodes_f, adj_f = nodes, nodes.copy(), adj_l.copy()
     else:
         nodes_l, nodes_f = nodes[:, : len(L_FEATURES)], nodes[:, _F_COLUMNS]
+        if route is not None:
+            nodes_l = np.concatenate([nodes_l, route], axis=1)
+            nodes_f = np.concatenate([nodes_f[:, :-1], route, nodes_f[:, -1:]], 1)
         adj_l = rel.adjacency(rel.lane_weights(g))
         adj_f = rel.adjacency(rel.follow_weights(g))
     return {
@@ -189,6 +214,19 @@ def build_observation(
         "adj_F": adj_f,
         "node_mask": present.astype(np.int8),
     }
+
+
+def _route_columns(
+    state: TrafficState, slots: np.ndarray, cfg: RampConfig
+) -> np.ndarray:
+    """[N, 2] float32 :data:`ROUTE_FEATURES` per node (0 for HVs and padding)."""
+    m = cfg.n_cavs
+    x = state.x[:m]
+    table = np.zeros((len(state.x) + 1, len(ROUTE_FEATURES)), np.float32)
+    table[:m, 0] = (cfg.merge_end - x) / ROUTE_SCALE
+    table[:m, 1] = (cfg.diverge_end - x) / ROUTE_SCALE
+    np.clip(table, -1.0, 1.0, out=table)
+    return table[np.where(slots < m, slots, -1)]
 
 
 class _CavRelations:
