@@ -117,3 +117,39 @@ def test_kappa__lane_changer_is_seen_in_both_lanes():
 def test_safety_params__bad_value_raises_naming_it():
     with pytest.raises(ValueError, match="max_decel"):
         SafetyDistanceParams(max_decel=0.0)
+
+
+def test_kappa__a_lane_changer_sees_the_leaders_of_both_its_lanes():
+    # A CAV merging from the acceleration lane (x 100, 20 m/s) has just started
+    # its change into lane 0, where an HV drives 12 m ahead at 12 m/s, while a
+    # car on the acceleration lane is farther ahead. Its reference lane is
+    # still the acceleration lane, but it already occupies lane 0 too: its
+    # front κ is the HV's (the nearer leader), and its rear κ the nearer
+    # follower of both lanes.
+    state = make_state(
+        [
+            (100.0, -1, 20.0),
+            (0.0, 0, 0.0),
+            (112.0, 0, 12.0),
+            (150.0, -1, 15.0),
+            (90.0, 0, 12.0),
+            (60.0, -1, 15.0),
+        ]
+    )
+    state.active[1] = False
+    state.target_lane[0] = 0
+    state.lc_progress[0] = 0.2
+    assert state.reference_lane[0] == -1
+    kappa = kappa_of(state)
+    expected_front = safety_coefficient(20.0, 12.0, 12.0 - CFG.vehicle_length)
+    assert kappa[0, FRONT] == pytest.approx(float(expected_front))
+    assert kappa[0, FRONT] == 1.0  # closing at 8 m/s on a 7 m gap
+    expected_rear = safety_coefficient(12.0, 20.0, 10.0 - CFG.vehicle_length)
+    assert kappa[0, REAR] == pytest.approx(float(expected_rear))
+    # Not changing lanes: only the reference lane counts.
+    state.target_lane[0], state.lc_progress[0] = -1, 0.0
+    kappa = kappa_of(state)
+    expected_front = safety_coefficient(20.0, 15.0, 50.0 - CFG.vehicle_length)
+    assert kappa[0, FRONT] == pytest.approx(float(expected_front))
+    expected_rear = safety_coefficient(15.0, 20.0, 40.0 - CFG.vehicle_length)
+    assert kappa[0, REAR] == pytest.approx(float(expected_rear))

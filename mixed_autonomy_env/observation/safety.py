@@ -15,9 +15,13 @@ it is; a missing neighbour gives κ = −1.
 Each vehicle has six neighbours j = 1..6: front, left-front, right-front, rear,
 left-rear, right-rear. "Left" is toward the fast lane (lane + 1), "right" toward
 the slow lane and the ramps (lane − 1, which is the auxiliary lane −1 right of
-lane 0 where that exists). Neighbours are looked up from the vehicle's
-reference lane (the nearer of ``lane`` and ``target_lane``); a vehicle that is
-changing lanes occupies both lanes, so it is found in both.
+lane 0 where that exists). Left and right neighbours are looked up from the vehicle's
+reference lane (the nearer of ``lane`` and ``target_lane``). A vehicle that is
+changing lanes occupies both lanes, so it is found in both, and its own front
+and rear neighbours are the nearer of the two lanes' (the simulator's leader
+rule, and highway-env's IDM, which also brakes for the target lane's leader
+during a change): κ_1 and κ_4 warn of the vehicle it is moving in front of or
+behind from the first step of the change, not only from its midpoint.
 """
 
 from __future__ import annotations
@@ -134,7 +138,9 @@ def neighbour_slots(
     """Slots of the six neighbours of every vehicle, −1 where there is none.
 
     One :meth:`LaneOccupancy.neighbours` call answers all queries: each vehicle
-    asks its reference lane, the lane to its left and the lane to its right.
+    asks its reference lane, the lane to its left and the lane to its right,
+    and, while it changes lanes, its other occupied lane, whose nearer leader
+    and follower stand in for the reference lane's.
     A lane that does not exist holds no vehicle and so gives −1 (left of the
     fast lane, right of the auxiliary lane), and so does the auxiliary lane
     where it does not exist at the vehicle's position. The auxiliary lane has
@@ -154,16 +160,36 @@ def neighbour_slots(
     n = len(state.x)
     x = state.x
     ref = state.reference_lane
-    lanes = np.concatenate([ref, ref + 1, ref - 1])  # same, left, right
+    # The second lane a vehicle occupies while it changes lanes (its
+    # reference lane otherwise): it is a leader/follower lane too.
+    other = np.where(ref == state.lane, state.target_lane, state.lane)
+    lanes = np.concatenate([ref, ref + 1, ref - 1, other])  # same, left, right
     slots = np.arange(n)
-    front, rear = occupancy.neighbours(np.tile(x, 3), lanes, exclude=np.tile(slots, 3))
-    found = np.concatenate([front, rear]).reshape(6, n)
-    on_aux = np.tile(lanes == AUX_LANE, 2).reshape(6, n)
+    front, rear = occupancy.neighbours(np.tile(x, 4), lanes, exclude=np.tile(slots, 4))
+    found = np.concatenate([front, rear]).reshape(8, n)
+    on_aux = np.tile(lanes == AUX_LANE, 2).reshape(8, n)
     ahead_of_diverge = x >= cfg.diverge_start
     same_part = (x[np.maximum(found, 0)] >= cfg.diverge_start) == ahead_of_diverge
     aux_ok = aux_lane_exists(x, cfg) & same_part
     keep = (~on_aux | aux_ok) & state.active
-    return np.where(keep, found, -1)
+    found = np.where(keep, found, -1)
+    front = _nearer(found[0], found[3], x, ahead=True)
+    rear = _nearer(found[4], found[7], x, ahead=False)
+    return np.stack([front, found[1], found[2], rear, found[5], found[6]])
+
+
+def _nearer(a: np.ndarray, b: np.ndarray, x: np.ndarray, ahead: bool) -> np.ndarray:
+    """Per vehicle, the nearer of two candidate neighbours (−1: none).
+
+    Args:
+        a: [N] slots found in one lane, −1 for none.
+        b: [N] slots found in the other lane, −1 for none.
+        x: Positions of all slots [m].
+        ahead: The candidates are leaders (nearer = smaller x), else followers.
+    """
+    xa, xb = x[np.maximum(a, 0)], x[np.maximum(b, 0)]
+    b_nearer = (xb < xa) if ahead else (xb > xa)
+    return np.where((b >= 0) & ((a < 0) | b_nearer), b, a)
 
 
 def safety_coefficients(

@@ -1,0 +1,52 @@
+"""Rule-based drivers: the feasibility ceiling of the default traffic and the action encoding."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env.scripted import ScriptedDriver, ScriptedPolicy
+
+TEST_SEED_BASE = 1_000_000  # the benchmark's test episodes
+
+
+def _outcomes(plan: str, episodes: int) -> dict[str, float]:
+    env = MixedAutonomyRampEnv()
+    policy = ScriptedPolicy(env, plan)
+    totals = dict.fromkeys(("success_rate", "crash_rate", "timeout_rate"), 0.0)
+    for k in range(episodes):
+        obs, _ = env.reset(seed=TEST_SEED_BASE + k)
+        done = False
+        while not done:
+            action, _ = policy.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        for key in totals:
+            totals[key] += info["episode"][key] / episodes
+    return totals
+
+
+def test_slow_lane_driver__exits_at_least_90_percent_in_default_traffic():
+    # The feasibility ceiling (docs/environment.md): 50 test episodes gave
+    # 96.8 % exits, 3.2 % crashes; these 20 episodes hold 100 CAV trips.
+    rates = _outcomes("slow_lane", 20)
+    assert rates["success_rate"] >= 0.90, rates
+    assert rates["timeout_rate"] == 0.0, rates
+
+
+def test_never_merge_driver__crashes_every_cav():
+    rates = _outcomes("never_merge", 2)
+    assert rates["crash_rate"] == 1.0, rates
+
+
+def test_env_action__is_the_lane_command_in_the_env_encoding():
+    env = MixedAutonomyRampEnv()
+    env.reset(seed=0)
+    driver = ScriptedDriver("fast_lane")
+    accel, command = driver.act(env.simulator)
+    action = driver.env_action(env.simulator)
+    np.testing.assert_array_equal(action["lane"], command + 1)  # -1/0/1 -> 0/1/2
+    np.testing.assert_array_equal(action["accel"], accel)
+    assert env.action_space.contains(
+        {"lane": action["lane"], "accel": action["accel"].astype(np.float32)}
+    )
