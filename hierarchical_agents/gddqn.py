@@ -55,6 +55,7 @@ class GDDQN:
         gamma: discount factor per decision.
         tau: soft update rate θ⁻ ← τθ + (1 − τ)θ⁻.
         max_grad_norm: gradient clipping norm.
+        td_loss: ``"mse"`` or ``"huber"`` (see ``DQNHyperparams.td_loss``).
         device: torch device.
     """
 
@@ -69,9 +70,11 @@ class GDDQN:
         gamma: float,
         tau: float,
         max_grad_norm: float = 10.0,
+        td_loss: str = "mse",
         device: torch.device | str = "cpu",
     ) -> None:
         self.n_actions = n_actions
+        self.td_loss = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}[td_loss]
         self.gamma = gamma
         self.tau = tau
         self.max_grad_norm = max_grad_norm
@@ -109,6 +112,7 @@ class GDDQN:
             params.gamma,
             params.tau,
             params.max_grad_norm,
+            params.td_loss,
             device,
         )
 
@@ -129,7 +133,7 @@ class GDDQN:
         return np.where(explore, random, greedy)
 
     def train_step(self, batch: GraphReplaySamples) -> float:
-        """One gradient step and soft target update; returns the Huber TD loss.
+        """One gradient step and soft target update; returns the TD loss.
 
         The target moves by τ after every update of the online network, as in
         Algorithm 1.
@@ -144,7 +148,7 @@ class GDDQN:
             )
         q = self.q_net(batch.observations, batch.slots)
         q = q.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
-        loss = F.smooth_l1_loss(q, target)
+        loss = self.td_loss(q, target)
         self.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), self.max_grad_norm)

@@ -15,6 +15,9 @@ from typing import Any, TypeVar
 
 _T = TypeVar("_T")
 
+TD_LOSSES = {"mse", "huber"}
+"""Allowed ``DQNHyperparams.td_loss`` values."""
+
 
 def from_mapping(cls: type[_T], values: _T | Mapping[str, Any] | None) -> _T:
     """Build a hyperparameter dataclass from an instance, a mapping or None.
@@ -55,6 +58,10 @@ class DQNHyperparams:
         gradient_steps: gradient steps per training call.
         net_arch: hidden widths of the value and advantage streams.
         max_grad_norm: gradient clipping norm.
+        td_loss: ``"mse"``, the squared TD error δ² of eq. "Lvalue" (default),
+            or ``"huber"`` (SB3's DQN), whose gradient is bounded: it moves the
+            rare large errors of crashes (≈ 50) no more than a 1-point error,
+            and the advantages of the lane commands stay ≈ 0 (docs/agents.md).
     """
 
     learning_rate: float = 7.5e-4
@@ -70,10 +77,15 @@ class DQNHyperparams:
     gradient_steps: int = 50
     net_arch: tuple[int, ...] = (64,)
     max_grad_norm: float = 10.0
+    td_loss: str = "mse"
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
+        if self.td_loss not in TD_LOSSES:
+            raise ValueError(
+                f"DQNHyperparams.td_loss={self.td_loss!r}: allowed {sorted(TD_LOSSES)}"
+            )
 
 
 @dataclass(frozen=True)
