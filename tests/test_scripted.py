@@ -1,4 +1,4 @@
-"""Rule-based drivers: the feasibility ceiling of the default traffic and the action encoding."""
+"""Rule-based drivers: the feasibility ceiling and the env action encoding."""
 
 from __future__ import annotations
 
