@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mixed_autonomy_env import MixedAutonomyRampEnv
-from mixed_autonomy_env.scripted import PLANS, ScriptedPolicy
+from mixed_autonomy_env.scripted import PLANS, ScriptedPolicy, drive_episode
 
 OUTCOMES = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
 TEST_SEED_BASE = 1_000_000  # the benchmark's test seeds (cell.TEST_SEED_BASE)
@@ -29,14 +29,9 @@ def run_plan(plan: str, episodes: int, seed: int) -> dict[str, np.ndarray]:
     policy = ScriptedPolicy(env, plan)
     rates: dict[str, list[float]] = {name: [] for name in OUTCOMES}
     for k in tqdm(range(episodes), desc=plan, unit="episode", leave=False):
-        obs, _ = env.reset(seed=seed + k)
-        done = False
-        while not done:
-            action, _ = policy.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
+        metrics = drive_episode(policy, seed + k)
         for name in OUTCOMES:
-            rates[name].append(info["episode"][name])
+            rates[name].append(metrics[name])
     return {name: np.asarray(values) for name, values in rates.items()}
 
 

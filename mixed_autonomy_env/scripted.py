@@ -9,6 +9,7 @@ returns the lane command as the paper's a_L (−1 left, 0 keep, +1 right);
 :class:`ScriptedPolicy` gives a driver the ``predict`` of a trained model, so
 the benchmark tests it like one (the rule-based row of Table IV). It reads the
 simulator's state, not the observation: a privileged, not a learned, driver.
+:func:`drive_episode` runs one episode of it and returns the episode metrics.
 
 Plans:
     ``"fast_lane"``: merge, move to the fast lane, come back to the slow lane
@@ -204,3 +205,19 @@ class ScriptedPolicy:
         The observation is not read: the driver sees the simulator.
         """
         return self.driver.env_action(self.env.unwrapped.simulator), state
+
+
+def drive_episode(policy: ScriptedPolicy, seed: int) -> dict[str, float]:
+    """One episode of ``policy`` on its env, reset with ``seed``.
+
+    Returns:
+        The episode metrics of the last step's info (``success_rate``,
+        ``crash_rate``, ...; docs/environment.md § "Metrics").
+    """
+    obs, _ = policy.env.reset(seed=seed)
+    done = False
+    while not done:
+        action, _ = policy.predict(obs)
+        obs, _, terminated, truncated, info = policy.env.step(action)
+        done = terminated or truncated
+    return dict(info["episode"])

@@ -82,6 +82,8 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
     markdown = (out / "table_iv.md").read_text()
     assert "| PAH-MLGAT |" in markdown and "| Imp. |" in markdown
     assert "| Rule-based (not learned) |" in markdown
+    outcomes = (out / "outcomes.md").read_text()
+    assert "| PAH-MLGAT | 0: " in outcomes and "| Rule-based | 0: " in outcomes
     rule_based = out / "cells" / "Rule-based" / "seed_0"
     assert (rule_based / "result.json").exists()
     assert not (rule_based / "model.zip").exists()  # nothing is trained

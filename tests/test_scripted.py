@@ -5,25 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from mixed_autonomy_env import MixedAutonomyRampEnv
-from mixed_autonomy_env.scripted import ScriptedDriver, ScriptedPolicy
+from mixed_autonomy_env.scripted import ScriptedDriver, ScriptedPolicy, drive_episode
 
 TEST_SEED_BASE = 1_000_000  # the benchmark's test episodes
 
 
 def _outcomes(plan: str, episodes: int) -> dict[str, float]:
-    env = MixedAutonomyRampEnv()
-    policy = ScriptedPolicy(env, plan)
-    totals = dict.fromkeys(("success_rate", "crash_rate", "timeout_rate"), 0.0)
-    for k in range(episodes):
-        obs, _ = env.reset(seed=TEST_SEED_BASE + k)
-        done = False
-        while not done:
-            action, _ = policy.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-        for key in totals:
-            totals[key] += info["episode"][key] / episodes
-    return totals
+    policy = ScriptedPolicy(MixedAutonomyRampEnv(), plan)
+    runs = [drive_episode(policy, TEST_SEED_BASE + k) for k in range(episodes)]
+    return {key: float(np.mean([r[key] for r in runs])) for key in runs[0]}
 
 
 def test_slow_lane_driver__exits_at_least_90_percent_in_default_traffic():

@@ -195,6 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             tqdm.write(line)
     files = write_report(specs, out)
     print(Path(files["table_md"]).read_text())
+    print(Path(files["outcomes_md"]).read_text())
     for name, path in files.items():
         print(f"{name}: {path}")
     print(f"wall time: {time.perf_counter() - start:.0f} s")

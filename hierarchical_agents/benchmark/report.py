@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hierarchical_agents.benchmark import figures, table
+from hierarchical_agents.benchmark import figures, outcomes, table
 from hierarchical_agents.benchmark.cell import CellSpec, read_csv
 from hierarchical_agents.benchmark.storage import write_text
 
@@ -19,15 +19,16 @@ def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
         The files written, by name.
     """
     tests: dict[str, list[dict[str, float]]] = {}
+    by_seed: dict[str, dict[int, list[dict[str, float]]]] = {}
     logs: dict[str, list[list[dict[str, float]]]] = {}
     trajectories: dict[str, dict[str, np.ndarray]] = {}
     for spec in specs:
         folder = spec.folder
         if not (folder / "result.json").exists():
             continue
-        tests.setdefault(spec.algorithm, []).extend(
-            read_csv(folder / "test_episodes.csv")
-        )
+        test_rows = read_csv(folder / "test_episodes.csv")
+        tests.setdefault(spec.algorithm, []).extend(test_rows)
+        by_seed.setdefault(spec.algorithm, {})[spec.seed] = test_rows
         logs.setdefault(spec.algorithm, []).append(
             read_csv(folder / "train_episodes.csv")
         )
@@ -39,9 +40,14 @@ def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
     files = {
         "table_csv": out_dir / "table_iv.csv",
         "table_md": out_dir / "table_iv.md",
+        "outcomes_csv": out_dir / "outcomes.csv",
+        "outcomes_md": out_dir / "outcomes.md",
     }
     write_text(files["table_csv"], table.to_csv(rows))
     write_text(files["table_md"], table.to_markdown(rows))
+    outcome_rows = outcomes.outcome_rows(by_seed)
+    write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
+    write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows))
     if logs:
         files["training"] = figures.training_curves(
             logs, out_dir / "training_curves.png"

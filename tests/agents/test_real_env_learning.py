@@ -155,31 +155,34 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
 
 @pytest.mark.slow
 def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
-    # The benchmark's cut quick run (docs/benchmark.md): 40 episodes of the
-    # default scenario, exploration scaled to that budget. Untrained, no CAV
-    # exits; trained, 20 % do over these 5 greedy test episodes (18 % over the
-    # benchmark's 10). With the TD target's reward sign flipped: 0 %. About
-    # 4 min on one core.
-    from hierarchical_agents.benchmark.cell import TEST_SEED_BASE
+    # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
+    # default scenario, exploration scaled to that budget, then its 10 greedy
+    # test episodes (50 CAV trips). Seeds 0, 1, 2 of the quick profile exit
+    # 98 %, 42 % and 68 % (docs/agents.md); seed 1 is the worst of them, and
+    # the test asks ≥ 30 %. Untrained, no CAV exits. About 10 min on one core.
+    from hierarchical_agents.benchmark.cell import CellSpec
     from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
     from mixed_autonomy_env import MixedAutonomyRampEnv
 
-    name = "PAH-MLGAT"
+    name, seed, episodes = "PAH-MLGAT", 1, 100
     env = MixedAutonomyRampEnv(config=ha.algorithm_env_config(name))
-    profile = PROFILES["quick"].with_changes(train_episodes=40)
-    model = ha.make_algorithm(name, env, seed=0, **exploration_overrides(name, profile))
+    profile = PROFILES["quick"]
+    model = ha.make_algorithm(
+        name, env, seed=seed, **exploration_overrides(name, profile)
+    )
+    test_seed = CellSpec(name, seed, "", episodes, 10, 10).test_seed
 
-    def success(n: int = 5) -> float:
-        results = ha.evaluate(model, env, n_episodes=n, seed=TEST_SEED_BASE)
+    def success(n: int) -> float:
+        results = ha.evaluate(model, env, n_episodes=n, seed=test_seed)
         return float(np.mean([r["success_rate"] for r in results]))
 
-    assert success() == 0.0
+    assert success(2) == 0.0
     model.learn(
-        40 * env.cfg.n_steps,
-        callback=lambda *_: model.num_episodes < 40,
+        episodes * env.cfg.n_steps,
+        callback=lambda *_: model.num_episodes < episodes,
         progress_bar=False,
     )
-    assert success() >= 0.1
+    assert success(10) >= 0.3
 
 
 def lane_learner(name: str, seed: int) -> tuple[Any, Any]:

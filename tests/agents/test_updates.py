@@ -41,6 +41,12 @@ def test_ddpg_critic_target__bootstraps_unless_done() -> None:
     torch.testing.assert_close(y, torch.tensor([4.6, 2.0]))
 
 
+def small_gdpg(space, critic_lr: float, tau: float) -> GDPG:
+    """A 32-wide GDPG on MLP extractors: actor lr 1e-2, γ 0.9."""
+    nets = {"dimension": "F", **SMALL_NETS}
+    return GDPG(space, MLPExtractor, nets, nets, [32], [32], 1e-2, critic_lr, 0.9, tau)
+
+
 class PeakAt(nn.Module):
     """Critic head with Q = −(a − peak)², keeping the graph to its input."""
 
@@ -56,18 +62,7 @@ def test_ddpg_actor_step__moves_action_up_the_critic() -> None:
     torch.manual_seed(0)
     env = FakeRampEnv()
     space = env.observation_space
-    agent = GDPG(
-        space,
-        MLPExtractor,
-        {"dimension": "F", **SMALL_NETS},
-        {"dimension": "F", **SMALL_NETS},
-        [32],
-        [32],
-        1e-2,
-        1e-3,
-        0.9,
-        0.01,
-    )
+    agent = small_gdpg(space, critic_lr=1e-3, tau=0.01)
     agent.critic.head = PeakAt(0.3)
     agent.critic_target.head = PeakAt(0.3)
     obs, _ = env.reset(seed=0)
@@ -117,18 +112,7 @@ def test_train_step__moves_the_targets_by_tau_after_every_update() -> None:
     dqn = GDDQN(
         space, 3, MLPExtractor, {"dimension": "L", **SMALL_NETS}, [32], 1e-2, 0.9, tau
     )
-    ddpg = GDPG(
-        space,
-        MLPExtractor,
-        {"dimension": "F", **SMALL_NETS},
-        {"dimension": "F", **SMALL_NETS},
-        [32],
-        [32],
-        1e-2,
-        1e-2,
-        0.9,
-        tau,
-    )
+    ddpg = small_gdpg(space, critic_lr=1e-2, tau=tau)
     for _ in range(2):
         old_q = [p.detach().clone() for p in dqn.q_net_target.parameters()]
         dqn.train_step(_one_sample_batch(env, torch.tensor([1])))

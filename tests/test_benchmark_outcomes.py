@@ -1,0 +1,56 @@
+"""The outcome table: per-seed shares, means and Student's t interval."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from hierarchical_agents.benchmark.outcomes import (
+    confidence_interval,
+    outcome_rows,
+    to_csv,
+    to_markdown,
+)
+
+
+def _episode(success: float, crash: float, missed: float = 0.0) -> dict[str, float]:
+    timeout = 1.0 - success - crash - missed
+    return {
+        "success_rate": success,
+        "crash_rate": crash,
+        "missed_exit_rate": missed,
+        "timeout_rate": timeout,
+    }
+
+
+def test_confidence_interval__student_t_by_hand():
+    # mean 0.5, sample std 0.1, n = 3: t(0.975, 2) = 4.3027 -> 4.3027·0.1/√3.
+    assert confidence_interval([0.4, 0.5, 0.6]) == pytest.approx(0.248418, rel=1e-4)
+    assert math.isnan(confidence_interval([0.7]))
+
+
+def test_outcome_rows__per_seed_means_and_shares():
+    tests = {
+        "A": {
+            0: [_episode(1.0, 0.0), _episode(0.6, 0.4)],  # seed mean 0.8
+            1: [_episode(0.4, 0.2, 0.4)],
+        },
+        "B": {0: [_episode(0.2, 0.8)]},
+    }
+    a, b = outcome_rows(tests)
+    assert a["seeds"] == [0, 1]
+    assert a["success_per_seed"] == pytest.approx([0.8, 0.4])
+    assert a["success_mean"] == pytest.approx(0.6)
+    assert a["crash_rate"] == pytest.approx((0.2 + 0.2) / 2)
+    assert a["missed_exit_rate"] == pytest.approx(0.2)
+    assert a["success_ci95"] > 0.0 and math.isnan(b["success_ci95"])
+    markdown = to_markdown([a, b])
+    assert "| A | 0: 80, 1: 40 | 60.0 ± " in markdown
+    assert "| B | 0: 20 | 20.0 % (1 seed) | 80.0 % |" in markdown
+    lines = to_csv([a, b]).splitlines()
+    assert (
+        lines[0]
+        == "algorithm,seed,success_rate,crash_rate,missed_exit_rate,timeout_rate"
+    )
+    assert lines[1].startswith("A,0,0.8,0.2,0,") and len(lines) == 4
