@@ -42,6 +42,7 @@ def test_config__is_frozen():
         ({"cav_spawn_window": 200.0}, "cav_spawn_window"),
         ({"lane_decision_interval": 0}, "lane_decision_interval"),
         ({"record_trajectories": "yes"}, "record_trajectories"),
+        ({"route_features": 1}, "route_features"),
     ],
 )
 def test_bad_config__raises_value_error_naming_the_field(overrides, field):
