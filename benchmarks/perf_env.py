@@ -211,12 +211,6 @@ class EnvTiming:
 EnvContender = Callable[[RampConfig, int, int, int], EnvTiming]
 
 
-def _joint_action(driver: ScriptedDriver, sim: RampSimulator) -> dict[str, Any]:
-    """The scripted driver's commands as a gymnasium action (lane 0..2)."""
-    accel, command = driver.act(sim)
-    return {"lane": command + 1, "accel": accel}
-
-
 def _time_env_steps(
     env: MixedAutonomyRampEnv | MixedAutonomyRampParallelEnv,
     act: Callable[[], Any],
@@ -261,7 +255,7 @@ def time_gym_env(cfg: RampConfig, steps: int, repeats: int, seed: int) -> EnvTim
     env, driver = MixedAutonomyRampEnv(cfg), ScriptedDriver("fast_lane")
     return _time_env_steps(
         env,
-        lambda: _joint_action(driver, env.simulator),
+        lambda: driver.env_action(env.simulator),
         lambda out: bool(out[2] or out[3]),
         steps,
         repeats,
@@ -276,7 +270,7 @@ def time_parallel_env(
     env, driver = MixedAutonomyRampParallelEnv(cfg), ScriptedDriver("fast_lane")
 
     def act() -> dict[str, dict[str, Any]]:
-        joint = _joint_action(driver, env.simulator)
+        joint = driver.env_action(env.simulator)
         actions = {}
         for agent in env.agents:
             i = env.possible_agents.index(agent)

@@ -19,10 +19,7 @@ def _episode_rewards(plan: str, seed: int, **driver_kwargs) -> tuple[float, floa
     total_l = total_f = 0.0
     done = False
     while not done:
-        accel, command = driver.act(env.simulator)
-        _, _, terminated, truncated, info = env.step(
-            {"lane": command + 1, "accel": accel}  # a_L -1/0/1 -> action 0/1/2
-        )
+        _, _, terminated, truncated, info = env.step(driver.env_action(env.simulator))
         terms = info["reward_terms"]
         assert np.allclose(
             info["reward_L"], sum(v for k, v in terms.items() if k.startswith("L/"))
