@@ -16,11 +16,10 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from hierarchical_agents.benchmark.cell import TEST_SEED_BASE
+from hierarchical_agents.benchmark.outcomes import OUTCOMES
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import PLANS, ScriptedPolicy, drive_episode
-
-OUTCOMES = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
-TEST_SEED_BASE = 1_000_000  # the benchmark's test seeds (cell.TEST_SEED_BASE)
 
 
 def run_plan(plan: str, episodes: int, seed: int) -> dict[str, np.ndarray]:

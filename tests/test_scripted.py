@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from hierarchical_agents.benchmark.cell import TEST_SEED_BASE  # its test episodes
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import ScriptedDriver, ScriptedPolicy, drive_episode
-
-TEST_SEED_BASE = 1_000_000  # the benchmark's test episodes
 
 
 def _outcomes(plan: str, episodes: int) -> dict[str, float]:

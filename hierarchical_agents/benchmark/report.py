@@ -13,12 +13,11 @@ from hierarchical_agents.benchmark.storage import write_text
 
 
 def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
-    """Write Table IV (CSV, Markdown) and every figure from the finished cells.
+    """Write Table IV, the outcome table (CSV, Markdown) and every figure.
 
     Returns:
         The files written, by name.
     """
-    tests: dict[str, list[dict[str, float]]] = {}
     by_seed: dict[str, dict[int, list[dict[str, float]]]] = {}
     logs: dict[str, list[list[dict[str, float]]]] = {}
     trajectories: dict[str, dict[str, np.ndarray]] = {}
@@ -26,15 +25,19 @@ def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
         folder = spec.folder
         if not (folder / "result.json").exists():
             continue
-        test_rows = read_csv(folder / "test_episodes.csv")
-        tests.setdefault(spec.algorithm, []).extend(test_rows)
-        by_seed.setdefault(spec.algorithm, {})[spec.seed] = test_rows
+        by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(
+            folder / "test_episodes.csv"
+        )
         logs.setdefault(spec.algorithm, []).append(
             read_csv(folder / "train_episodes.csv")
         )
         if spec.algorithm not in trajectories:  # the first seed's median episode
             with np.load(folder / "median_trajectories.npz") as data:
                 trajectories[spec.algorithm] = dict(data)
+    tests = {
+        algorithm: [row for rows in seeds.values() for row in rows]
+        for algorithm, seeds in by_seed.items()
+    }
     rows = table.table_rows(table.summarise(tests))
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {
