@@ -1,6 +1,6 @@
 """The one place that knows the environment's observation and ``info`` contract.
 
-Everything the learners read from ``mixed_autonomy_env`` (SPEC §3, §4, §8) goes
+Everything the learners read from ``mixed_autonomy_env`` (docs/environment.md) goes
 through this module, so a change in the environment's keys or encodings is a
 change here only.
 
@@ -47,7 +47,7 @@ LIVE_OUTCOMES = frozenset({"", "pending", "driving", "none", "active"})
 #: Final outcome that is a time-limit truncation: the learner bootstraps it.
 TRUNCATED_OUTCOMES = frozenset({"timeout"})
 
-#: The env's a_L feature value for lane index 0, 1, 2 (SPEC §4: 0 → −1 left,
+#: The env's a_L feature value for lane index 0, 1, 2 (0 → −1 left,
 #: 1 → 0 keep, 2 → +1 right). Used to feed a fresh lane decision into F's nodes.
 LANE_COMMAND_FEATURE = np.array([-1.0, 0.0, 1.0], dtype=np.float32)
 
@@ -117,7 +117,7 @@ def graph_sizes(observation_space: spaces.Dict) -> tuple[int, int]:
 def lane_command_column(observation_space: spaces.Dict) -> int | None:
     """Column of a_L in ``nodes_F``, or None where F carries no a_L.
 
-    Multilevel mode (F_L != F_F) puts a_L last in F's features (SPEC §3); basic
+    Multilevel mode (F_L != F_F) puts a_L last in F's features; basic
     mode gives L and F the same features, with no a_L.
     """
     f_l = observation_space["nodes_L"].shape[-1]

@@ -85,7 +85,7 @@ def replay_buffer_path(model_path: Path) -> Path:
 
 def _evaluate(args: argparse.Namespace) -> None:
     model = load_algorithm(args.model)
-    # Multilevel F nodes carry a_L, basic ones do not (SPEC §3).
+    # Multilevel F nodes carry a_L, basic ones do not (docs/environment.md).
     column = lane_command_column(model.observation_space)
     graph = "multilevel" if column is not None else "basic"
     env = make_env({"graph": graph}, render_mode="human" if args.render else None)

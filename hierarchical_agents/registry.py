@@ -1,4 +1,4 @@
-"""The six algorithms of Table II by name (SPEC §7)."""
+"""The six algorithms of Table II by name (docs/agents.md)."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ class ExponentialSchedule:
         t / T\big), \quad \epsilon_t = \epsilon_T \text{ for } t \ge T.
 
     (The paper prints the exponent's sign the other way round; this form decays
-    from ε_0 to ε_T, SPEC §7.) Used for ε (EG-GDDQN) and σ (EN-GDPG).
+    from ε_0 to ε_T.) Used for ε (EG-GDDQN) and σ (EN-GDPG).
 
     Attributes:
         start: value at t = 0 (ε_0 or σ_0).

@@ -1,8 +1,8 @@
 """Frozen, validated configuration of the MixedAutonomyRamp scenario.
 
-:class:`RampConfig` is the single source of defaults (SPEC §2, paper Table I).
-Nested parts: :class:`GraphConfig` (graph thresholds, SPEC §3) and
-:class:`RewardConfig` (every reward constant, SPEC §5). :func:`make_config`
+:class:`RampConfig` is the single source of defaults (paper Table I).
+Nested parts: :class:`GraphConfig` (graph thresholds) and
+:class:`RewardConfig` (every reward constant). :func:`make_config`
 converts a plain mapping strictly: an unknown key or an out-of-range value raises
 :class:`ValueError` naming the key and what is allowed.
 """

@@ -1,4 +1,4 @@
-"""Per-episode test metrics of Table IV (SPEC §6).
+"""Per-episode test metrics of Table IV (docs/environment.md § Metrics).
 
 :class:`EpisodeMetrics` is told when CAVs appear and fed once per simulation
 step; :meth:`EpisodeMetrics.summary` gives, over the CAVs that appeared:

@@ -1,4 +1,4 @@
-"""Hierarchical rewards of the L and F dimensions (SPEC §5, eqs. Lreward, Freward).
+"""Hierarchical rewards of the L and F dimensions (eqs. Lreward, Freward).
 
 :func:`lane_reward_terms` and :func:`follow_reward_terms` are pure functions of
 one simulation step: each returns a dict of per-CAV arrays [M], one per reward

@@ -29,7 +29,7 @@ def test_gymnasium_make__registered_on_import_and_idempotent():
 def test_check_env__passes():
     # check_env steps the env with sampled actions and compares two resets with
     # the same seed. The one warning kept: the accel Box is [-5, 3] m/s^2, not
-    # [-1, 1], because SPEC §4 fixes the action in physical units.
+    # [-1, 1], because the action is fixed in physical units.
     env = MixedAutonomyRampEnv(config=SHORT)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -65,7 +65,7 @@ TEST_METRICS = (
     "reward_L",
     "reward_F",
 )
-"""The per-episode test metrics of Table IV (SPEC §6)."""
+"""The per-episode test metrics of Table IV (docs/environment.md § Metrics)."""
 
 
 @dataclass(frozen=True)

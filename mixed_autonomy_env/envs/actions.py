@@ -1,4 +1,6 @@
-"""Action spaces of both APIs and strict validation of the actions (SPEC §4, §8).
+"""Action spaces of both APIs and strict validation of the actions.
+
+See docs/environment.md § Action space.
 
 A NaN or infinite acceleration, a lane value outside {0, 1, 2} or an action of
 the wrong structure raises :class:`ValueError` saying what was expected; it is

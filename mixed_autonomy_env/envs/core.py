@@ -52,7 +52,8 @@ class SlotStep:
             ``"exited"``, ...).
         episode_over: No CAV is on the road and none is still to come, or the
             time limit is reached.
-        metrics: The episode metrics of SPEC §6, on the last step only.
+        metrics: The episode metrics (docs/environment.md § Metrics), on the
+            last step only.
     """
 
     observation: dict[str, np.ndarray]

@@ -10,7 +10,7 @@ slots of their F and L rewards. The episode terminates when every CAV has left
 and truncates at the time limit. ``info`` holds per-slot arrays
 (``lane_decision``, ``lane_command_ignored``, ``reward_L``, ``reward_F``,
 ``reward_terms``, ``outcome``, ``done_slots``, ``position``, ``lane``,
-``speed``) and, on the last step, ``episode`` (SPEC §6 metrics).
+``speed``) and, on the last step, ``episode`` (docs/environment.md § Metrics).
 
 See ``docs/environment.md`` for the full tables.
 """

@@ -14,7 +14,7 @@ accel=Box(a_dec, a_acc, (1,)))``, lane 0 = left (toward the fast lane), 1 =
 keep, 2 = right. Rewards: ``reward_F + reward_L`` of the agent; each dimension
 is in the info, as are ``reward_terms``, ``lane_decision``,
 ``lane_command_ignored``, ``outcome``, ``position`` [m], ``lane`` and ``speed``
-[m/s], and on the last step ``episode`` (SPEC §6 metrics). Terminations:
+[m/s], and on the last step ``episode`` (docs/environment.md § Metrics). Terminations:
 ``exited``, ``missed_exit``, ``crashed``; truncation: the time limit.
 
 See ``docs/environment.md`` for the full tables.

@@ -1,4 +1,4 @@
-"""Graph observations of the traffic state (SPEC §3).
+"""Graph observations of the traffic state (docs/environment.md § Observation space).
 
 - :func:`build_observation`: node features, adjacencies and node mask of the L
   and F graphs; :func:`node_slots` gives the vehicle slot behind each node.

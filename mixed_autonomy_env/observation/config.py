@@ -1,4 +1,4 @@
-"""Thresholds and constants of the traffic graphs (SPEC §3, eqs. weighted_L/F).
+"""Thresholds and constants of the traffic graphs (eqs. weighted_L/F).
 
 :class:`GraphConfig` is defined in :mod:`mixed_autonomy_env.config` with every
 other config dataclass (that module imports nothing else of the package, so

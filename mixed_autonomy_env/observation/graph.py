@@ -1,4 +1,4 @@
-"""Node features and adjacencies of the traffic graphs (SPEC §3, paper §III).
+"""Node features and adjacencies of the traffic graphs (paper §III).
 
 Nodes ``0 .. M-1`` are the CAV slots (all-zero while a CAV is absent), then the
 HVs on the road ordered by longitudinal position (ties by lane, then uid), then

@@ -1,4 +1,4 @@
-"""Standard safety distance coefficient κ of every vehicle (SPEC §3, §IV-A).
+"""Standard safety distance coefficient κ of every vehicle (paper §IV-A).
 
 For a follower ``e`` and a leader ``f`` the braking safety distance is
 

@@ -1,4 +1,4 @@
-"""Tractive energy of a vehicle (SPEC §6; Flow's energy_consumption power model)."""
+"""Tractive energy of a vehicle (Flow's energy_consumption power model)."""
 
 from __future__ import annotations
 
