@@ -40,7 +40,7 @@ INFO_REWARD_F = "reward_F"
 INFO_LANE_DECISION = "lane_decision"
 INFO_OUTCOME = "outcome"
 INFO_DONE_SLOTS = "done_slots"
-INFO_EPISODE = "episode"
+INFO_METRICS = "metrics"
 
 #: Outcome strings that mean "still on the road" (anything else is final).
 LIVE_OUTCOMES = frozenset({"", "pending", "driving", "none", "active"})

@@ -30,6 +30,7 @@ from torch import Tensor
 
 from hierarchical_agents.adapter import (
     CAV_MASK,
+    INFO_METRICS,
     NODE_MASK,
     accel_bounds,
     adj_key,
@@ -324,7 +325,7 @@ class CAVAlgorithm(ABC):
             "ep_reward_F": self._ep_reward_f,
             "ep_len": float(self._ep_len),
         }
-        for key, value in dict(info.get("episode", {})).items():
+        for key, value in dict(info.get(INFO_METRICS, {})).items():
             if np.isscalar(value) and not isinstance(value, str):
                 summary[f"episode/{key}"] = float(value)
         self.ep_info_buffer.append(summary)

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
-from hierarchical_agents.adapter import slot_rewards
+from hierarchical_agents.adapter import INFO_METRICS, slot_rewards
 from hierarchical_agents.base import CAVAlgorithm
 
 
@@ -34,7 +34,7 @@ def evaluate(
 
     Returns:
         Per episode: ``ep_reward_L``, ``ep_reward_F``, ``ep_len`` and the env's
-        ``info["episode"]`` metrics.
+        ``info["metrics"]`` metrics.
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
@@ -59,7 +59,7 @@ def evaluate(
             done = bool(terminated or truncated)
             if render:
                 env.render()
-        for key, value in dict(info.get("episode", {})).items():
+        for key, value in dict(info.get(INFO_METRICS, {})).items():
             if np.isscalar(value) and not isinstance(value, str):
                 totals[key] = float(value)
         results.append(totals)

@@ -220,4 +220,4 @@ def drive_episode(policy: ScriptedPolicy, seed: int) -> dict[str, float]:
         action, _ = policy.predict(obs)
         obs, _, terminated, truncated, info = policy.env.step(action)
         done = terminated or truncated
-    return dict(info["episode"])
+    return dict(info["metrics"])

@@ -64,7 +64,7 @@ def test_parallel_env__agents_join_leave_and_are_never_revived():
     assert seen == set(env.possible_agents)
     assert finished == set(env.possible_agents)
     last = next(iter(infos.values()))
-    assert set(last["episode"]) >= {
+    assert set(last["metrics"]) >= {
         "success_rate",
         "n_braking",
         "travel_time",

@@ -16,7 +16,7 @@ import numpy as np
 from scipy import stats
 
 OUTCOMES = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
-"""Per-episode outcome shares of the M CAVs (``info["episode"]`` keys)."""
+"""Per-episode outcome shares of the M CAVs (``info["metrics"]`` keys)."""
 HEADERS = {
     "success_rate": "exit",
     "crash_rate": "crash",

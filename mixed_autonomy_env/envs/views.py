@@ -7,6 +7,11 @@ import numpy as np
 from mixed_autonomy_env.envs.core import SlotStep
 from mixed_autonomy_env.sim.state import TrafficState
 
+METRICS_KEY = "metrics"
+"""Info key of the episode metrics, set on the last step (docs/environment.md
+§ "Metrics"). Not ``"episode"``: gymnasium's ``RecordEpisodeStatistics`` and
+SB3's ``Monitor`` own that key and write ``{r, l, t}`` there."""
+
 
 def slot_info(result: SlotStep, state: TrafficState, i: int) -> dict:
     """The info dict of CAV slot ``i`` (PettingZoo) after a step or reset."""
@@ -22,7 +27,7 @@ def slot_info(result: SlotStep, state: TrafficState, i: int) -> dict:
         "speed": float(state.speed[i]),
     }
     if result.metrics is not None:
-        info["episode"] = dict(result.metrics)
+        info[METRICS_KEY] = dict(result.metrics)
     return info
 
 
@@ -42,7 +47,7 @@ def joint_info(result: SlotStep, state: TrafficState, n_cavs: int) -> dict:
         "speed": state.speed[:m].copy(),
     }
     if result.metrics is not None:
-        info["episode"] = dict(result.metrics)
+        info[METRICS_KEY] = dict(result.metrics)
     return info
 
 

@@ -151,6 +151,6 @@ class FakeRampEnv(gym.Env):
             "outcome": self.outcome.copy(),
         }
         if terminated or truncated:
-            info["episode"] = {"success_rate": float(np.mean(self.outcome == "exited"))}
+            info["metrics"] = {"success_rate": float(np.mean(self.outcome == "exited"))}
         total = float(reward_l.sum() + reward_f.sum())
         return self._obs(), total, terminated, bool(truncated), info
