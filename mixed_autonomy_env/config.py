@@ -15,6 +15,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, TypeVar
 
+import numpy as np
+
 GRAPH_MODES = ("multilevel", "basic")
 N_MAIN_LANES = 3  # the paper's three-lane highway; lane 0 slow ... lane 2 fast
 
@@ -50,6 +52,7 @@ class GraphConfig:
     basic_distance: float = 50.0
 
     def __post_init__(self) -> None:
+        _to_python_scalars(self)
         for f in fields(self):
             _check_float(self, f.name, 0.0, math.inf, strict=True)
 
@@ -125,6 +128,7 @@ class RewardConfig:
     follow_timeout_penalty: float = 0.0
 
     def __post_init__(self) -> None:
+        _to_python_scalars(self)
         positive = {"fast_lane_zone", "slow_lane_zone", "lane_change_window"}
         for f in fields(self):
             if f.name in ("c1", "c2"):
@@ -222,6 +226,7 @@ class RampConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
+        _to_python_scalars(self)
         _check_float(self, "speed_limit", 1.0, 100.0)
         _check_float(self, "dt", 0.0, 1.0, strict=True)
         _check_float(self, "episode_seconds", self.dt, 1e5)
@@ -286,7 +291,7 @@ def from_mapping(cls: type[C], values: Mapping[str, Any]) -> C:
         nested = default if dataclasses.is_dataclass(default) else None
         if nested is not None and isinstance(value, Mapping):
             value = from_mapping(nested, value)
-        elif isinstance(value, list):
+        elif isinstance(value, list | np.ndarray):
             value = tuple(value)
         kwargs[key] = value
     try:
@@ -306,6 +311,38 @@ def make_config(config: RampConfig | Mapping[str, Any] | None) -> RampConfig:
     raise ValueError(
         f"config must be a RampConfig, a mapping or None, not {type(config).__name__}"
     )
+
+
+def _python_scalar(value: Any) -> Any:
+    """``value`` with NumPy scalars (also inside tuples) as Python scalars.
+
+    ``np.int64(3)`` becomes ``3``, ``np.float32(0.5)`` ``0.5``, ``np.bool_``
+    a ``bool``; a 0-d array is treated as its scalar and an array of higher
+    rank as a (nested) tuple, as a list is. Everything else is
+    returned unchanged, for the checks to accept or reject.
+    """
+    if isinstance(value, np.ndarray):
+        if value.ndim > 0:
+            return tuple(_python_scalar(v) for v in value)
+        value = value[()]
+    if isinstance(value, np.generic) and value.dtype.kind in "biuf":
+        return value.item()
+    if isinstance(value, tuple):
+        return tuple(_python_scalar(v) for v in value)
+    return value
+
+
+def _to_python_scalars(cfg: Any) -> None:
+    """Replace NumPy scalar field values of the frozen ``cfg`` by Python ones.
+
+    So ``n_cavs=np.int64(3)`` is accepted wherever ``n_cavs=3`` is, and the
+    stored config holds plain Python values (equal, hashable, printable).
+    """
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        converted = _python_scalar(value)
+        if converted is not value:
+            object.__setattr__(cfg, f.name, converted)
 
 
 def _range_text(low: float | None, high: float | None, strict: bool) -> str:

@@ -10,7 +10,7 @@ slots of their F and L rewards. The episode terminates when every CAV has left
 and truncates at the time limit. ``info`` holds per-slot arrays
 (``lane_decision``, ``lane_command_ignored``, ``reward_L``, ``reward_F``,
 ``reward_terms``, ``outcome``, ``done_slots``, ``position``, ``lane``,
-``speed``) and, on the last step, ``episode`` (docs/environment.md § Metrics).
+``speed``) and, on the last step, ``metrics`` (docs/environment.md § Metrics).
 
 See ``docs/environment.md`` for the full tables.
 """
@@ -27,7 +27,7 @@ from gymnasium import spaces
 from mixed_autonomy_env.config import RampConfig, make_config
 from mixed_autonomy_env.envs.actions import check_joint_action, joint_action_space
 from mixed_autonomy_env.envs.core import RampEpisode, SlotStep
-from mixed_autonomy_env.envs.views import RenderingMixin, joint_info
+from mixed_autonomy_env.envs.views import RenderingMixin, check_seed, joint_info
 from mixed_autonomy_env.observation import observation_spaces
 
 
@@ -66,7 +66,13 @@ class MixedAutonomyRampEnv(RenderingMixin, gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, np.ndarray], dict]:
-        """Start an episode (the first CAV is on the road on return)."""
+        """Start an episode (the first CAV is on the road on return).
+
+        Raises:
+            ValueError: On a seed that is not ``None`` or a non-negative
+                integer.
+        """
+        seed = check_seed(seed)
         super().reset(seed=seed)
         if seed is None:  # keep gymnasium's seeding semantics: one stream
             seed = int(self.np_random.integers(2**63 - 1))

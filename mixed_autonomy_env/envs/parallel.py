@@ -14,7 +14,7 @@ accel=Box(a_dec, a_acc, (1,)))``, lane 0 = left (toward the fast lane), 1 =
 keep, 2 = right. Rewards: ``reward_F + reward_L`` of the agent; each dimension
 is in the info, as are ``reward_terms``, ``lane_decision``,
 ``lane_command_ignored``, ``outcome``, ``position`` [m], ``lane`` and ``speed``
-[m/s], and on the last step ``episode`` (docs/environment.md § Metrics). Terminations:
+[m/s], and on the last step ``metrics`` (docs/environment.md § Metrics). Terminations:
 ``exited``, ``missed_exit``, ``crashed``; truncation: the time limit.
 
 See ``docs/environment.md`` for the full tables.
@@ -33,7 +33,7 @@ from pettingzoo import ParallelEnv
 from mixed_autonomy_env.config import RampConfig, make_config
 from mixed_autonomy_env.envs.actions import agent_action_space, check_agent_action
 from mixed_autonomy_env.envs.core import RampEpisode, SlotStep
-from mixed_autonomy_env.envs.views import RenderingMixin, slot_info
+from mixed_autonomy_env.envs.views import RenderingMixin, check_seed, slot_info
 from mixed_autonomy_env.observation import observation_spaces
 
 
@@ -94,8 +94,13 @@ class MixedAutonomyRampParallelEnv(RenderingMixin, ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, dict], dict[str, dict]]:
-        """Start an episode; at least one CAV is on the road on return."""
-        result = self._episode.reset(seed)
+        """Start an episode; at least one CAV is on the road on return.
+
+        Raises:
+            ValueError: On a seed that is not ``None`` or a non-negative
+                integer.
+        """
+        result = self._episode.reset(check_seed(seed))
         self.agents = self._live(result)
         return self._views(result, self.agents)
 

@@ -1,6 +1,9 @@
-"""Pieces both API views share: per-slot infos and rendering."""
+"""Pieces both API views share: seeds, per-slot infos and rendering."""
 
 from __future__ import annotations
+
+import numbers
+from typing import Any
 
 import numpy as np
 
@@ -11,6 +14,29 @@ METRICS_KEY = "metrics"
 """Info key of the episode metrics, set on the last step (docs/environment.md
 § "Metrics"). Not ``"episode"``: gymnasium's ``RecordEpisodeStatistics`` and
 SB3's ``Monitor`` own that key and write ``{r, l, t}`` there."""
+
+
+def check_seed(seed: Any) -> int | None:
+    """Validate a reset seed, the same way for both views.
+
+    Args:
+        seed: ``None`` or a non-negative integer (Python or NumPy).
+
+    Returns:
+        ``None`` or the seed as a Python ``int``.
+
+    Raises:
+        ValueError: On a negative, float, bool or non-numeric seed, naming it.
+    """
+    if seed is None:
+        return None
+    ok = isinstance(seed, numbers.Integral) and not isinstance(seed, bool | np.bool_)
+    if not ok or int(seed) < 0:
+        raise ValueError(
+            f"seed={seed!r} ({type(seed).__name__}): the seed must be None or a "
+            "non-negative integer"
+        )
+    return int(seed)
 
 
 def slot_info(result: SlotStep, state: TrafficState, i: int) -> dict:
@@ -73,6 +99,16 @@ class RenderingMixin:
 
             self._renderer = TrafficRenderer(self.cfg, self.render_mode)
         return self._renderer.render(self._episode.sim.state)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle/deepcopy state without the renderer (pygame surfaces).
+
+        The copy draws with a renderer of its own, built on its first
+        ``render()``.
+        """
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def _render_if_human(self) -> None:
         if self.render_mode == "human":
