@@ -21,12 +21,17 @@ from typing import Any
 import gymnasium
 
 from mixed_autonomy_env.config import GraphConfig, RampConfig, RewardConfig, make_config
-from mixed_autonomy_env.envs import MixedAutonomyRampEnv, MixedAutonomyRampParallelEnv
+from mixed_autonomy_env.envs import (
+    FixedAgentParallelEnv,
+    MixedAutonomyRampEnv,
+    MixedAutonomyRampParallelEnv,
+)
 
 ENV_ID = "MixedAutonomyRamp-v0"
 
 __all__ = [
     "ENV_ID",
+    "FixedAgentParallelEnv",
     "GraphConfig",
     "MixedAutonomyRampEnv",
     "MixedAutonomyRampParallelEnv",
@@ -40,8 +45,26 @@ __all__ = [
 def parallel_env(
     config: RampConfig | Mapping[str, Any] | None = None,
     render_mode: str | None = None,
+    fixed_agents: bool = False,
 ) -> MixedAutonomyRampParallelEnv:
-    """The PettingZoo parallel env (one agent per CAV)."""
+    """The PettingZoo parallel env (one agent per CAV).
+
+    Args:
+        config: A :class:`RampConfig`, a mapping of its fields, or None.
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        fixed_agents: Every ``cav_i`` is an agent from ``reset`` to the end,
+            padded while its CAV is not on the road
+            (:class:`~mixed_autonomy_env.envs.fixed.FixedAgentParallelEnv`);
+            by default agents join when their CAV appears and leave when its
+            trip ends.
+
+    Raises:
+        ValueError: If ``fixed_agents`` is not a bool.
+    """
+    if not isinstance(fixed_agents, bool):
+        raise ValueError(f"fixed_agents={fixed_agents!r}: must be a bool")
+    if fixed_agents:
+        return FixedAgentParallelEnv(config=config, render_mode=render_mode)
     return MixedAutonomyRampParallelEnv(config=config, render_mode=render_mode)
 
 

@@ -112,6 +112,33 @@ class MixedAutonomyRampParallelEnv(RenderingMixin, ParallelEnv):
                 in the action space (NaN/inf acceleration, lane outside 0..2,
                 wrong structure).
         """
+        lane, accel = self._commands(actions)
+        acting = list(self.agents)
+        result = self._episode.step(lane, accel)
+        self.agents = self._live(result)
+        # Agents that joined in this step get their first observation here.
+        reported = acting + [a for a in self.agents if a not in acting]
+        observations, infos = self._views(result, reported)
+        rewards, terminations, truncations = {}, {}, {}
+        for agent in reported:
+            i = self.possible_agents.index(agent)
+            rewards[agent] = float(result.reward_L[i] + result.reward_F[i])
+            terminations[agent] = bool(result.terminated[i])
+            truncations[agent] = bool(result.truncated[i])
+        self._render_if_human()
+        return observations, rewards, terminations, truncations, infos
+
+    def _commands(
+        self, actions: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Validate the actions of ``self.agents``; lane actions and accels [M].
+
+        Slots without an action get lane 1 (keep) and 0 m/s^2.
+
+        Raises:
+            ValueError: After the episode, or on actions that do not cover
+                exactly ``self.agents`` or lie outside the action space.
+        """
         if not self.agents:
             raise ValueError("the episode is over: call reset() first")
         if not isinstance(actions, Mapping):
@@ -129,20 +156,7 @@ class MixedAutonomyRampParallelEnv(RenderingMixin, ParallelEnv):
         for agent, action in actions.items():
             i = self.possible_agents.index(agent)
             lane[i], accel[i] = check_agent_action(action, self.cfg, agent)
-        acting = list(self.agents)
-        result = self._episode.step(lane, accel)
-        self.agents = self._live(result)
-        # Agents that joined in this step get their first observation here.
-        reported = acting + [a for a in self.agents if a not in acting]
-        observations, infos = self._views(result, reported)
-        rewards, terminations, truncations = {}, {}, {}
-        for agent in reported:
-            i = self.possible_agents.index(agent)
-            rewards[agent] = float(result.reward_L[i] + result.reward_F[i])
-            terminations[agent] = bool(result.terminated[i])
-            truncations[agent] = bool(result.truncated[i])
-        self._render_if_human()
-        return observations, rewards, terminations, truncations, infos
+        return lane, accel
 
     def _live(self, result: SlotStep) -> list[str]:
         if result.episode_over:
