@@ -1,6 +1,8 @@
 """Each interop recipe of examples/ at a tiny budget (docs/interop.md)."""
 
 import importlib.util
+import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -119,3 +121,21 @@ def test_rllib_multi_agent_ppo():
     out = _load("rllib_ppo").main(["--iterations", "1", *TINY])
     assert out["iterations"] == 1
     assert "success_rate" in out["metrics"]
+
+
+def test_rllib_in_its_own_environment():
+    """RLlib's gymnasium pin keeps it out of this environment: run it in its own."""
+    python = os.environ.get("RLLIB_PYTHON")
+    if not python:
+        pytest.skip(
+            "set RLLIB_PYTHON to the python of an environment with the [rllib] "
+            "extra (docs/interop.md)"
+        )
+    root = EXAMPLES.parent
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    args = [python, str(EXAMPLES / "rllib_ppo.py"), "--iterations", "1", *TINY]
+    run = subprocess.run(
+        args, cwd=root, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "iteration 1: 200.0 env steps, success rate" in run.stdout

@@ -160,3 +160,20 @@ def test_sb3_vec_env_without_monitor_reads_no_foreign_episode_key():
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=32, n_epochs=1, device="cpu")
     model.learn(total_timesteps=64)
     assert model.num_timesteps == 64
+
+
+def test_sb3_dqn_through_the_discrete_adapter():
+    from stable_baselines3 import DQN
+
+    env = DiscreteAction(FlatObservation(_gym({**SHORT, "n_cavs": 1})))
+    assert env.action_space.n == 15
+    model = DQN(
+        "MlpPolicy",
+        env,
+        buffer_size=200,
+        learning_starts=50,
+        policy_kwargs={"net_arch": [32]},
+        device="cpu",
+    )
+    model.learn(total_timesteps=100)
+    assert model.num_timesteps == 100
