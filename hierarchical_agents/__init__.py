@@ -11,6 +11,15 @@
 
 from __future__ import annotations
 
+try:
+    import torch  # noqa: F401  (checked first for the hint below)
+except ModuleNotFoundError as err:  # pragma: no cover - exercised in a subprocess
+    raise ModuleNotFoundError(
+        "hierarchical_agents needs the `agents` extra (torch, torch-geometric, "
+        "stable-baselines3): pip install 'mixed-autonomy-grl[agents]'",
+        name=err.name,
+    ) from err
+
 from hierarchical_agents.adapter import make_env
 from hierarchical_agents.base import CAVAlgorithm
 from hierarchical_agents.buffers import GraphReplayBuffer, GraphReplaySamples
@@ -35,9 +44,11 @@ from hierarchical_agents.registry import (
     make_algorithm,
 )
 from hierarchical_agents.schedules import ExponentialSchedule
+from mixed_autonomy_env import __version__
 
 __all__ = [
     "ALGORITHMS",
+    "__version__",
     "CAVAlgorithm",
     "D3QN",
     "DDPGHyperparams",

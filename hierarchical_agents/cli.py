@@ -142,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if argv[:1] == ["benchmark"]:  # its own parser takes every option
         from hierarchical_agents.benchmark import main as benchmark_main
 
-        raise SystemExit(benchmark_main(argv[1:]))
+        raise SystemExit(benchmark_main(argv[1:], prog="mixed-autonomy benchmark"))
     args = build_parser().parse_args(argv)
     if getattr(args, "episodes", 1) < 1:
         raise SystemExit("--episodes must be >= 1")

@@ -27,11 +27,15 @@ from mixed_autonomy_env.envs import (
     MixedAutonomyRampParallelEnv,
 )
 
+__version__ = "0.3.0"
+"""Package version (the agents and the benchmark report the same)."""
+
 ENV_ID = "MixedAutonomyRamp-v0"
 
 __all__ = [
     "ENV_ID",
     "FixedAgentParallelEnv",
+    "__version__",
     "GraphConfig",
     "MixedAutonomyRampEnv",
     "MixedAutonomyRampParallelEnv",

@@ -14,6 +14,11 @@ step; :meth:`EpisodeMetrics.summary` gives, over the CAVs that appeared:
 - ``reward_F``: F reward per step.
 - ``crash_rate``, ``missed_exit_rate``, ``timeout_rate``: the other outcomes / M.
 - ``n_appeared``: CAVs that appeared.
+- ``n_exited``: CAVs that exited, and ``n_braking_exited``,
+  ``travel_time_exited``, ``energy_exited``: the three trip metrics over those
+  CAVs only (NaN when none exited). A crashed CAV's trip is short and cheap, a
+  stalled one's long; over all CAVs the trip metrics mix them with the trips
+  that did the task.
 
 A step counts for a CAV when it was on the road at the start of the step
 (so not the step in which it appears, but the one in which it leaves).
@@ -129,10 +134,12 @@ class EpisodeMetrics:
             outcome == Outcome.TIMEOUT, self.episode_seconds, self.outcome_time
         )
         windows = -(-self.n_steps // self.decision_interval)  # ceil division
+        exited = outcome == Outcome.EXITED
+        trip_time = left - self.appear_time
         return {
             "success_rate": rates["success_rate"],
             "n_braking": _mean(self.n_braking, appeared),
-            "travel_time": _mean(left - self.appear_time, appeared),
+            "travel_time": _mean(trip_time, appeared),
             "energy": _mean(self.energy / _JOULES_PER_MJ, appeared),
             "reward_L": _mean(self.reward_l / np.maximum(windows, 1), appeared),
             "reward_F": _mean(self.reward_f / np.maximum(self.n_steps, 1), appeared),
@@ -140,6 +147,10 @@ class EpisodeMetrics:
             "missed_exit_rate": rates["missed_exit_rate"],
             "timeout_rate": rates["timeout_rate"],
             "n_appeared": int(np.count_nonzero(appeared)),
+            "n_exited": int(np.count_nonzero(exited)),
+            "n_braking_exited": _mean(self.n_braking, exited),
+            "travel_time_exited": _mean(trip_time, exited),
+            "energy_exited": _mean(self.energy / _JOULES_PER_MJ, exited),
         }
 
 

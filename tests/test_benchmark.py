@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -57,30 +59,25 @@ def first_run(tmp_path_factory):
 
 
 def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
+    from hierarchical_agents.benchmark.table import TABLE_METRICS
+
     out, proc = first_run
     with open(out / "table_iv.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert [r["algorithm"] for r in rows] == [
-        "PAH-DNN",
-        "PAH-MLGAT",
-        "Imp.",
-        "Rule-based",
-    ]
-    for metric in (
-        "success_rate",
-        "n_braking",
-        "travel_time",
-        "energy",
-        "reward_L",
-        "reward_F",
-    ):
-        for stat in ("mean", "std"):
-            values = [
-                float(r[f"{metric}_{stat}"]) for r in rows if r["algorithm"] != "Imp."
-            ]
-            assert np.isfinite(values).all()
+    assert [r["algorithm"] for r in rows] == ["PAH-DNN", "PAH-MLGAT", "Rule-based"]
+    for row in rows:
+        assert int(row["episodes"]) == 2
+        for metric in TABLE_METRICS:
+            assert f"{metric}_mean" in row and f"{metric}_std" in row
+        for metric in ("success_rate", "crash_rate", "reward_L", "reward_F"):
+            assert np.isfinite(float(row[f"{metric}_mean"]))
+    with open(out / "cells" / "PAH-DNN" / "seed_0" / "test_episodes.csv") as f:
+        exits = sum(float(r["n_exited"]) for r in csv.DictReader(f))
+    assert int(rows[0]["trips"]) == exits
+    with open(out / "table_iv_improvements.csv", newline="") as f:
+        assert [r["algorithm"] for r in csv.DictReader(f)] == ["PAH-MLGAT"]
     markdown = (out / "table_iv.md").read_text()
-    assert "| PAH-MLGAT |" in markdown and "| Imp. |" in markdown
+    assert "| PAH-MLGAT |" in markdown and "| Imp. over PAH-DNN |" in markdown
     assert "| Rule-based (not learned) |" in markdown
     outcomes = (out / "outcomes.md").read_text()
     assert "| PAH-MLGAT | 0: " in outcomes and "| Rule-based | 0: " in outcomes
@@ -90,6 +87,27 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
     with open(rule_based / "test_episodes.csv", newline="") as f:
         assert len(list(csv.DictReader(f))) == 2
     assert "p_success" in proc.stdout  # the table is printed
+    assert "PAH-DNN seed 0: episode 1/1, training success" in proc.stdout
+
+
+def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
+    from hierarchical_agents.benchmark.storage import read_json
+
+    out, _ = first_run
+    record = read_json(out / "cells" / "PAH-DNN" / "seed_0" / "settings.json")
+    assert record["settings"]["train_episodes"] == 1
+    assert record["settings"]["env_config"] == {
+        "episode_seconds": 25,
+        "cav_spawn_window": 5,
+    }
+    assert record["version"]
+    umask = os.umask(0)
+    os.umask(umask)
+    for path in (
+        out / "table_iv.md",
+        out / "cells" / "PAH-DNN" / "seed_0" / "model.zip",
+    ):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
 
 
 def test_smoke__figures_are_valid_pngs(first_run):
@@ -120,8 +138,51 @@ def test_second_invocation__skips_finished_cells_and_retries_the_failed(first_ru
     assert not (out / "cells" / "D3QN" / "seed_0" / "error.txt").exists()
 
 
+def test_subset_rerun__reuses_cells_and_keeps_the_whole_table(first_run):
+    out, _ = first_run
+    proc = _run(out, "--algos", "Rule-based")
+    assert proc.returncode == 0, proc.stderr
+    assert "(reused 1 finished cells)" in proc.stdout
+    with open(out / "table_iv.csv", newline="") as f:
+        names = [r["algorithm"] for r in csv.DictReader(f)]
+    assert names == ["D3QN", "PAH-DNN", "PAH-MLGAT", "Rule-based"]
+    assert (out / "trajectories_3d.png").exists()
+
+
+def test_rerun_with_other_settings__is_refused_before_anything_runs(first_run):
+    out, _ = first_run
+    table = (out / "table_iv.md").read_bytes()
+    proc = _run(out, "--env", "episode_seconds=30", "--algos", "PAH-DNN")
+    assert proc.returncode == 2
+    assert "refused" in proc.stderr and "episode_seconds" in proc.stderr
+    assert (out / "table_iv.md").read_bytes() == table
+
+
+def test_rerun_with_other_settings__leaves_mismatched_cells_out_of_the_report(
+    first_run, tmp_path
+):
+    import shutil
+
+    out, _ = first_run
+    copy = tmp_path / "copy"
+    shutil.copytree(out / "cells" / "Rule-based", copy / "cells" / "Rule-based")
+    proc = _run(copy, "--algos", "Rule-based", "--test-episodes", "1", "--seeds", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert "left out of the report: 1 finished cells" in proc.stdout
+    with open(copy / "table_iv.csv", newline="") as f:
+        (row,) = csv.DictReader(f)
+    assert row["episodes"] == "1"  # seed 1's episode only
+    assert not (copy / "training_curves.png").exists()  # nothing to draw
+    assert "training: not drawn" in proc.stdout
+
+
 def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
-    from hierarchical_agents.benchmark.cell import CellSpec, read_csv, run_cell
+    from hierarchical_agents.benchmark.cell import (
+        CellSpec,
+        read_csv,
+        run_cell,
+        write_settings,
+    )
 
     spec = CellSpec(
         algorithm="PAH-DNN",
@@ -139,6 +200,7 @@ def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
     folder = spec.folder
     (folder / "model.zip").rename(folder / "checkpoint.zip")
     (folder / "result.json").unlink()
+    write_settings(spec)  # ... which had recorded the 2-episode settings
     from hierarchical_agents.benchmark.cell import make_env
     from hierarchical_agents.registry import load_algorithm
 

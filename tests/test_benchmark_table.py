@@ -7,12 +7,21 @@ import pytest
 from hierarchical_agents.benchmark import table
 
 
-def _rows(success, braking, travel, energy, r_l, r_f):
-    keys = table.TEST_METRICS
-    return [
-        dict(zip(keys, values, strict=True))
-        for values in zip(success, braking, travel, energy, r_l, r_f, strict=True)
-    ]
+def _episode(success, crash=0.0, braking=1.0, travel=60.0, energy=0.5, exited=None):
+    """One test episode's metrics; trip metrics are those of the exited CAVs."""
+    n_exited = round(5 * success) if exited is None else exited
+    return {
+        "success_rate": success,
+        "crash_rate": crash,
+        "missed_exit_rate": 1.0 - success - crash,
+        "timeout_rate": 0.0,
+        "n_exited": n_exited,
+        "n_braking_exited": braking if n_exited else float("nan"),
+        "travel_time_exited": travel if n_exited else float("nan"),
+        "energy_exited": energy if n_exited else float("nan"),
+        "reward_L": 0.1,
+        "reward_F": 0.2,
+    }
 
 
 def test_improvement__positive_means_better_in_both_directions():
@@ -22,36 +31,68 @@ def test_improvement__positive_means_better_in_both_directions():
     assert str(table.improvement(0.1, 5e-11, False)) == "nan"
 
 
-def test_table_rows__imp_row_against_pah_dnn_and_bold_best():
+def test_table_rows__outcome_columns_trip_counts_and_improvements():
     episodes = {
-        "PAH-DNN": _rows(
-            [0.2, 0.4], [4, 6], [100, 120], [1.0, 1.2], [0.1, 0.3], [0.2, 0.2]
-        ),
-        "PAH-MLGAT": _rows(
-            [0.8, 1.0], [1, 1], [90, 90], [0.9, 0.9], [0.5, 0.7], [0.4, 0.4]
-        ),
+        "PAH-DNN": [_episode(0.2, crash=0.4, travel=100), _episode(0.4, travel=120)],
+        "PAH-MLGAT": [_episode(0.8, crash=0.2, travel=90), _episode(1.0, travel=90)],
     }
-    rows = table.table_rows(table.summarise(episodes))
-    assert [r["algorithm"] for r in rows] == ["PAH-DNN", "PAH-MLGAT", "Imp."]
-    imp = rows[2]
-    assert imp["success_rate_mean"] == pytest.approx((0.9 - 0.3) / 0.3)
-    assert imp["n_braking_mean"] == pytest.approx((5 - 1) / 5)
-    assert imp["travel_time_mean"] == pytest.approx((110 - 90) / 110)
-    assert imp["travel_time_std"] == pytest.approx(1.0)  # σ 10 -> 0
+    rows = table.table_rows(episodes)
+    assert [r["algorithm"] for r in rows] == ["PAH-DNN", "PAH-MLGAT"]
+    dnn, mlgat = rows
+    assert dnn["crash_rate_mean"] == pytest.approx(0.2)
+    assert dnn["missed_exit_rate_mean"] == pytest.approx((0.4 + 0.6) / 2)
+    assert (dnn["trips"], mlgat["trips"]) == (3, 9)
+    assert dnn["episodes"] == 2
+    (imp,) = table.improvement_rows(rows)
+    assert imp["algorithm"] == "PAH-MLGAT" and imp["baseline"] == "PAH-DNN"
+    assert imp["success_rate"] == pytest.approx((0.9 - 0.3) / 0.3)
+    assert imp["crash_rate"] == pytest.approx(0.5)  # 0.2 -> 0.1 crashes
+    assert imp["travel_time_exited"] == pytest.approx((110 - 90) / 110)
     md = table.to_markdown(rows)
-    assert "**90.00%**" in md and "<u>30.00%</u>" in md
-    assert "+200.00%" in md
+    assert "**90.0%**" in md and "<u>30.0%</u>" in md
+    assert "| Imp. over PAH-DNN | +200.0% |  |" in md  # no improvement of σ
+    assert "exited CAVs" in md  # the legend says what the trip metrics cover
+    csv_text = table.to_csv(rows)
+    assert "Imp." not in csv_text  # improvements have their own file
+    assert csv_text.splitlines()[0].startswith("algorithm,episodes,trips,")
+    imp_csv = table.improvements_to_csv([imp]).splitlines()
+    assert imp_csv[0].startswith("algorithm,baseline,success_rate,crash_rate")
+    assert imp_csv[1].startswith("PAH-MLGAT,PAH-DNN,2,0.5")
 
 
-def test_summarise__nan_episodes_skipped_and_nan_means_not_ranked():
-    nan = float("nan")
+def test_trip_metrics__episodes_without_an_exit_do_not_count():
     episodes = {
-        "PAH-DNN": _rows([0.0, 0.2], [1, 1], [nan, 50], [1, 1], [0, 0], [0, 0]),
-        "PAH-GCN": _rows([0.0, 0.0], [1, 1], [nan, nan], [1, 1], [0, 0], [0, 0]),
-        "PAH-MLGAT": _rows([0.4, 0.2], [0, 1], [60, 80], [1, 1], [0, 0], [0, 0]),
+        "PAH-DNN": [_episode(0.0, crash=1.0, travel=5.0), _episode(0.2, travel=50)],
+        "PAH-GCN": [_episode(0.0, crash=1.0), _episode(0.0, crash=1.0)],
+        "PAH-MLGAT": [_episode(0.4, travel=60), _episode(0.2, travel=80)],
     }
-    summary = table.summarise(episodes)
-    assert summary["PAH-DNN"]["travel_time"] == (50.0, 0.0)
-    assert str(summary["PAH-GCN"]["travel_time"][0]) == "nan"
-    md = table.to_markdown(table.table_rows(summary))
-    assert "**50**" in md and "<u>70</u>" in md
+    rows = {r["algorithm"]: r for r in table.table_rows(episodes)}
+    assert rows["PAH-DNN"]["travel_time_exited_mean"] == 50.0  # the crash is out
+    assert rows["PAH-DNN"]["travel_time_exited_std"] == 0.0
+    assert str(rows["PAH-GCN"]["travel_time_exited_mean"]) == "nan"
+    assert rows["PAH-GCN"]["trips"] == 0
+    md = table.to_markdown(list(rows.values()))
+    assert "**50**" in md and "<u>70</u>" in md  # the NaN is not ranked
+
+
+def test_ranks__ties_share_a_rank_and_leave_no_second():
+    episodes = {
+        "PAH-DNN": [_episode(0.8)],
+        "PAH-GAT": [_episode(0.8)],
+        "PAH-GCN": [_episode(0.6)],
+    }
+    md = table.to_markdown(table.table_rows(episodes))
+    assert md.count("**80.0%**") == 2
+    assert "<u>60.0%</u>" not in md and "| 60.0% |" in md
+
+
+def test_rule_based_row__shown_not_ranked():
+    episodes = {"PAH-DNN": [_episode(0.4)], "Rule-based": [_episode(1.0)]}
+    md = table.to_markdown(table.table_rows(episodes))
+    assert "| Rule-based (not learned) | 100.0% |" in md
+
+
+def test_old_test_rows__refused_with_the_fix():
+    old = {k: v for k, v in _episode(0.4).items() if k != "n_exited"}
+    with pytest.raises(ValueError, match="n_exited.*rerun"):
+        table.table_rows({"PAH-DNN": [old]})

@@ -89,6 +89,11 @@ def test_metrics__hand_made_three_cav_episode():
     assert result["reward_L"] == pytest.approx(
         (4 * 1.0 / 2 + 4 * 2.0 / 2 + 4 * 4.0 / 2) / 3
     )
+    # Over the one exited trip (CAV 0) only.
+    assert result["n_exited"] == 1
+    assert result["n_braking_exited"] == pytest.approx(2.0)
+    assert result["travel_time_exited"] == pytest.approx(4.0)
+    assert result["energy_exited"] == pytest.approx(0.4)
 
 
 def test_metrics__no_cav_appeared_gives_nan_averages():
@@ -96,6 +101,7 @@ def test_metrics__no_cav_appeared_gives_nan_averages():
     result = metrics.summary()
     assert result["success_rate"] == 0.0 and result["n_appeared"] == 0
     assert np.isnan(result["travel_time"]) and np.isnan(result["reward_F"])
+    assert result["n_exited"] == 0 and np.isnan(result["travel_time_exited"])
 
 
 def test_metrics__reset_clears_the_sums():

@@ -9,6 +9,9 @@ A cell's folder holds everything it produced::
         test_episodes.csv            one row per test episode
         median_trajectories.npz      every vehicle's (t, x, lane, v) in the
                                      median-reward test episode
+        settings.json                written first: what the cell runs
+                                     (:func:`cell_settings`) and with which
+                                     package version and git commit
         result.json                  written last: the cell is finished
         error.txt                    the traceback, if the cell failed
 
@@ -17,13 +20,16 @@ scripted driver on the seed's test episodes and writes no model.
 
 Every file is written atomically, so an interrupted run leaves either the old
 or the new version. Rerunning a finished cell returns its ``result.json``;
-rerunning an unfinished one resumes from its last checkpoint.
+rerunning an unfinished one resumes from its last checkpoint; either only when
+the rerun asks for the settings the folder records (:func:`settings_conflict`).
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import json
+import subprocess
 import time
 import traceback
 from collections.abc import Callable
@@ -36,6 +42,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hierarchical_agents.benchmark.profiles import RULE_BASED, RULE_BASED_PLAN
+from hierarchical_agents.benchmark.progress import EpisodeProgress
 from hierarchical_agents.benchmark.storage import (
     read_json,
     write_atomically,
@@ -49,7 +56,7 @@ from hierarchical_agents.registry import (
     load_algorithm,
     make_algorithm,
 )
-from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env import MixedAutonomyRampEnv, __version__
 from mixed_autonomy_env.scripted import ScriptedPolicy
 
 TEST_SEED_BASE = 1_000_000
@@ -103,6 +110,90 @@ class CellSpec:
         return TEST_SEED_BASE + 1000 * self.seed
 
 
+SETTINGS_FILE = "settings.json"
+REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", "test_episodes.csv")
+"""What a rerun would reuse from a cell folder (so settings must match)."""
+
+
+def cell_settings(spec: CellSpec) -> dict[str, Any]:
+    """What decides a cell's results, as JSON values (tuples become lists).
+
+    The checkpoint period and the output folder are left out: they change
+    where and how often a cell saves, not what it learns.
+    """
+    settings = {
+        "algorithm": spec.algorithm,
+        "seed": spec.seed,
+        "train_episodes": spec.train_episodes,
+        "test_episodes": spec.test_episodes,
+        "overrides": spec.overrides,
+        "env_config": spec.env_config,
+    }
+    return json.loads(json.dumps(settings, sort_keys=True))
+
+
+def git_commit() -> str | None:
+    """The commit of the package's git checkout; None outside one."""
+    try:
+        proc = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return proc.stdout.strip() or None
+
+
+def settings_conflict(spec: CellSpec) -> str | None:
+    """Why the cell's folder cannot be reused for ``spec``; None if it can.
+
+    A folder can be reused (finished cell) or resumed (checkpoint) only when
+    its ``settings.json`` records the settings ``spec`` asks for. A folder
+    without anything to reuse (none, or only a failed cell's error) has no
+    conflict: running the cell records the new settings.
+    """
+    folder = spec.folder
+    if not any((folder / name).exists() for name in REUSABLE_FILES):
+        return None
+    path = folder / SETTINGS_FILE
+    if not path.exists():
+        return (
+            f"{folder} holds results without {SETTINGS_FILE} (written before "
+            "settings were recorded), so they cannot be matched to this run; "
+            "use another --out or move the folder away"
+        )
+    recorded = read_json(path)["settings"]
+    wanted = cell_settings(spec)
+    if recorded == wanted:
+        return None
+    differing = sorted(
+        k for k in {*recorded, *wanted} if recorded.get(k) != wanted.get(k)
+    )
+    details = "; ".join(
+        f"{k}: recorded {recorded.get(k)!r}, asked {wanted.get(k)!r}" for k in differing
+    )
+    return (
+        f"{folder} was run with other settings ({details}); use another --out, "
+        "or rerun with the recorded settings"
+    )
+
+
+def write_settings(spec: CellSpec) -> None:
+    """Record the cell's settings and provenance (see :func:`cell_settings`)."""
+    write_json(
+        spec.folder / SETTINGS_FILE,
+        {
+            "settings": cell_settings(spec),
+            "version": __version__,
+            "git_commit": git_commit(),
+        },
+    )
+
+
 @dataclass
 class CellResult:
     """Outcome of a cell.
@@ -145,6 +236,9 @@ class EpisodeRecorder(BaseCallback):
         self.rows = rows
         self.elapsed = elapsed
         self._start = time.perf_counter()
+        self.progress = EpisodeProgress(
+            f"{spec.algorithm} seed {spec.seed}", spec.train_episodes, len(rows)
+        )
 
     def _on_step(self) -> bool:
         if not episode_ended(self):
@@ -153,6 +247,7 @@ class EpisodeRecorder(BaseCallback):
         row = {"episode": float(self.model.num_episodes), **summary}
         row["steps"] = float(self.model.num_timesteps)
         self.rows.append(row)
+        self.progress.episode_done(row.get("episode/success_rate", float("nan")))
         done = self.model.num_episodes >= self.spec.train_episodes
         if done or self.model.num_episodes % self.spec.checkpoint_every == 0:
             self.checkpoint()
@@ -200,9 +295,14 @@ def run_cell(spec: CellSpec) -> CellResult:
     """
     folder = spec.folder
     result_file = folder / "result.json"
+    conflict = settings_conflict(spec)
+    if conflict is not None:
+        return CellResult(spec.algorithm, spec.seed, "failed", error=conflict)
     if result_file.exists():
         return CellResult(**read_json(result_file))
     folder.mkdir(parents=True, exist_ok=True)
+    if not any((folder / name).exists() for name in REUSABLE_FILES):
+        write_settings(spec)  # a fresh start (a resumed cell keeps its record)
     torch.set_num_threads(1)  # cells run side by side, one core each
     try:
         result = _train_and_test(spec)

@@ -5,7 +5,11 @@ episodes with seeds disjoint from training, then writes Table IV (CSV and
 Markdown) and the figures into ``--out`` and prints the table. Rerunning the
 same command skips finished cells and resumes unfinished ones from their last
 checkpoint; a failing cell is reported with its error while the others finish
-(the exit status is then 1).
+(the exit status is then 1). A rerun that asks a cell folder for other settings
+than it records (episodes, ``--set``, ``--env``, ...) is refused before
+anything runs (exit status 2). The table and the figures cover every finished
+cell of the folder whose settings are those this command gives its algorithm
+and seed, so a run of one algorithm keeps the others in the table.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from hierarchical_agents.benchmark.backends import BACKENDS, default_workers, runner
-from hierarchical_agents.benchmark.cell import CellSpec
+from hierarchical_agents.benchmark.cell import CellSpec, settings_conflict
 from hierarchical_agents.benchmark.profiles import (
     ALL_ROWS,
     PROFILES,
@@ -30,32 +34,82 @@ from hierarchical_agents.benchmark.profiles import (
     get_profile,
 )
 from hierarchical_agents.benchmark.report import write_report
+from mixed_autonomy_env import __version__
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The benchmark's command-line options."""
+class _HelpFormatter(
+    argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter
+):
+    """Defaults shown (unless the help says them), the examples kept on their lines."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if "default" in (action.help or "") or action.default in (None, []):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
+    """The benchmark's command-line options (``prog``: the name in --help)."""
     p = argparse.ArgumentParser(
-        prog="run_baselines",
-        description="Train and test Table II's algorithms; print Table IV.",
+        prog=prog,
+        description="Train and test Table II's algorithms on greedy test "
+        "episodes;\nprint Table IV, the outcome table and the figures' paths.",
+        epilog="examples:\n"
+        f"  {prog} --profile smoke                  # every row once, minutes\n"
+        f"  {prog} --profile quick --workers 2      # 3 seeds x 100 episodes\n"
+        f"  {prog} --profile quick --algos PAH-MLGAT --env route_features=True\n"
+        "writes <out>/table_iv.md|csv, outcomes.md|csv, training_curves.png, "
+        "trajectories_3d.png, trajectories_lanes.png and cells/<algo>/seed_<s>/",
+        formatter_class=_HelpFormatter,
     )
-    p.add_argument("--profile", choices=list(PROFILES), default="smoke")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    p.add_argument(
+        "--profile",
+        choices=list(PROFILES),
+        default="smoke",
+        help="budget: smoke (1 seed x 10 episodes), quick (3 x 100), "
+        "paper (5 x 1000, Table III's exploration)",
+    )
     p.add_argument(
         "--algos",
         nargs="+",
         choices=ALL_ROWS,
-        help=f"default: the six algorithms and {RULE_BASED!r} (not learned)",
+        help=f"rows to run (default: the six algorithms and {RULE_BASED!r}, "
+        "not learned)",
     )
-    p.add_argument("--seeds", nargs="+", type=int, help="default: the profile's")
-    p.add_argument("--out", type=Path, help="output folder (default results/<profile>)")
-    p.add_argument("--train-episodes", type=int, help="override the profile's budget")
-    p.add_argument("--test-episodes", type=int, help="override the profile's 10")
-    p.add_argument("--checkpoint-every", type=int, help="episodes between checkpoints")
-    p.add_argument("--backend", choices=BACKENDS, default="local")
+    p.add_argument(
+        "--seeds", nargs="+", type=int, help="training seeds (default: the profile's)"
+    )
+    p.add_argument(
+        "--out", type=Path, help="output folder (default: results/<profile>)"
+    )
+    p.add_argument(
+        "--train-episodes",
+        type=int,
+        help="training episodes per cell (default: the profile's)",
+    )
+    p.add_argument(
+        "--test-episodes",
+        type=int,
+        help="greedy test episodes per cell (default: the profile's, 10)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        help="episodes between resumable checkpoints (default: the profile's)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local: a process pool on this machine; ray: Ray tasks",
+    )
     p.add_argument("--address", help="Ray cluster address (default: local Ray)")
     p.add_argument(
         "--workers",
         type=int,
-        help=f"local processes (default: cores = {default_workers()})",
+        default=default_workers(),
+        help="local processes, one cell each (default: the cores here, %(default)s)",
     )
     p.add_argument(
         "--set",
@@ -119,14 +173,26 @@ def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def build_specs(args: argparse.Namespace) -> tuple[list[CellSpec], Path]:
-    """The cells the arguments ask for, and the output folder."""
+def build_specs(
+    args: argparse.Namespace,
+    algorithms: Sequence[str] | None = None,
+    seeds: Sequence[int] | None = None,
+) -> tuple[list[CellSpec], Path]:
+    """The cells the arguments ask for, and the output folder.
+
+    Args:
+        args: Parsed options.
+        algorithms: Build the cells of these rows instead of ``--algos``'.
+        seeds: Build the cells of these seeds instead of ``--seeds``'.
+    """
     profile = get_profile(args.profile)
+    algorithms = algorithms or args.algos
+    seeds = seeds or args.seeds
     changes = {
         k: v
         for k, v in {
-            "algorithms": tuple(args.algos) if args.algos else None,
-            "seeds": tuple(args.seeds) if args.seeds else None,
+            "algorithms": tuple(algorithms) if algorithms else None,
+            "seeds": tuple(seeds) if seeds else None,
             "train_episodes": args.train_episodes,
             "test_episodes": args.test_episodes,
             "checkpoint_every": args.checkpoint_every,
@@ -163,17 +229,60 @@ def build_specs(args: argparse.Namespace) -> tuple[list[CellSpec], Path]:
     return specs, out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark; return the exit status (1 if any cell failed)."""
-    parser = build_parser()
+def finished_cells(out: Path) -> list[tuple[str, int]]:
+    """(algorithm, seed) of every finished cell in an output folder."""
+    cells = []
+    for result in sorted((out / "cells").glob("*/seed_*/result.json")):
+        algorithm, seed = result.parent.parent.name, result.parent.name[5:]
+        if algorithm in ALL_ROWS and seed.isdigit():
+            cells.append((algorithm, int(seed)))
+    return cells
+
+
+def report_specs(
+    args: argparse.Namespace, out: Path
+) -> tuple[list[CellSpec], list[CellSpec]]:
+    """The finished cells of ``out`` that these arguments would have produced.
+
+    Returns:
+        (matching, other): cells whose recorded settings are those the
+        arguments give their algorithm and seed, in Table II's order, and the
+        finished cells recorded with other settings (left out of the report).
+    """
+    matching, other = [], []
+    cells = finished_cells(out)
+    for algorithm in ALL_ROWS:
+        for seed in sorted(s for a, s in cells if a == algorithm):
+            (spec,), _ = build_specs(args, [algorithm], [seed])
+            (matching if settings_conflict(spec) is None else other).append(spec)
+    return matching, other
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> int:
+    """Run the benchmark; return the exit status.
+
+    Returns:
+        0 when every cell finished, 1 when a cell failed, 2 when a cell folder
+        records other settings than asked (nothing is run then).
+    """
+    parser = build_parser(prog)
     args = parser.parse_args(argv)
     try:
         specs, out = build_specs(args)
         run = runner(args.backend, args.workers, args.address)
     except ValueError as err:
         parser.error(str(err))
+    conflicts = [c for c in map(settings_conflict, specs) if c is not None]
+    if conflicts:
+        print("refused, nothing was run:", *conflicts, sep="\n", file=sys.stderr)
+        return 2
     start = time.perf_counter()
-    print(f"{len(specs)} cells -> {out}", flush=True)
+    reused = sum((s.folder / "result.json").exists() for s in specs)
+    print(
+        f"{len(specs)} cells -> {out}"
+        + (f" (reused {reused} finished cells)" if reused else ""),
+        flush=True,
+    )
     failed = []
     with tqdm(total=len(specs), unit="cell", dynamic_ncols=True) as bar:
         for result in run(specs):
@@ -193,11 +302,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                 failed.append(result)
                 line += "\n" + result.error.strip().splitlines()[-1]
             tqdm.write(line)
-    files = write_report(specs, out)
+    matching, other = report_specs(args, out)
+    if other:
+        print(
+            f"left out of the report: {len(other)} finished cells of {out} "
+            "recorded with other settings",
+            flush=True,
+        )
+    files, not_drawn = write_report(matching, out)
     print(Path(files["table_md"]).read_text())
     print(Path(files["outcomes_md"]).read_text())
     for name, path in files.items():
         print(f"{name}: {path}")
+    for line in not_drawn:
+        print(line)
     print(f"wall time: {time.perf_counter() - start:.0f} s")
     for result in failed:
         print(

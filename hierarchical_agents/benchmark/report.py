@@ -1,4 +1,4 @@
-"""Collect finished cells into Table IV and the figures."""
+"""Collect finished cells into Table IV, the outcome table and the figures."""
 
 from __future__ import annotations
 
@@ -10,21 +10,31 @@ import numpy as np
 from hierarchical_agents.benchmark import figures, outcomes, table
 from hierarchical_agents.benchmark.cell import CellSpec, read_csv
 from hierarchical_agents.benchmark.storage import write_text
+from mixed_autonomy_env.config import make_config
 
 
-def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
-    """Write Table IV, the outcome table (CSV, Markdown) and every figure.
+def write_report(
+    specs: Sequence[CellSpec], out_dir: Path
+) -> tuple[dict[str, Path], list[str]]:
+    """Write Table IV, its improvements, the outcome table and the figures.
+
+    Args:
+        specs: The finished cells to report (others are skipped).
+        out_dir: Output folder.
 
     Returns:
-        The files written, by name.
+        The files written, by name, and one line per figure that was not
+        written, saying why (an empty figure is never written).
     """
     by_seed: dict[str, dict[int, list[dict[str, float]]]] = {}
     logs: dict[str, list[list[dict[str, float]]]] = {}
     trajectories: dict[str, dict[str, np.ndarray]] = {}
+    env_config: dict = {}
     for spec in specs:
         folder = spec.folder
         if not (folder / "result.json").exists():
             continue
+        env_config = spec.env_config
         by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(
             folder / "test_episodes.csv"
         )
@@ -38,28 +48,50 @@ def write_report(specs: Sequence[CellSpec], out_dir: Path) -> dict[str, Path]:
         algorithm: [row for rows in seeds.values() for row in rows]
         for algorithm, seeds in by_seed.items()
     }
-    rows = table.table_rows(table.summarise(tests))
+    rows = table.table_rows(tests)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {
         "table_csv": out_dir / "table_iv.csv",
+        "table_improvements_csv": out_dir / "table_iv_improvements.csv",
         "table_md": out_dir / "table_iv.md",
         "outcomes_csv": out_dir / "outcomes.csv",
         "outcomes_md": out_dir / "outcomes.md",
     }
     write_text(files["table_csv"], table.to_csv(rows))
+    write_text(
+        files["table_improvements_csv"],
+        table.improvements_to_csv(table.improvement_rows(rows)),
+    )
     write_text(files["table_md"], table.to_markdown(rows))
     outcome_rows = outcomes.outcome_rows(by_seed)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
     write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows))
-    if logs:
-        files["training"] = figures.training_curves(
-            logs, out_dir / "training_curves.png"
-        )
-    if trajectories:
-        files["trajectories_3d"] = figures.trajectories_3d(
+    not_drawn = []
+    targets = {
+        "training": out_dir / "training_curves.png",
+        "trajectories_3d": out_dir / "trajectories_3d.png",
+        "trajectories_lanes": out_dir / "trajectories_lanes.png",
+    }
+    drawn = {
+        "training": figures.training_curves(logs, out_dir / "training_curves.png"),
+        "trajectories_3d": figures.trajectories_3d(
             trajectories, out_dir / "trajectories_3d.png"
-        )
-        files["trajectories_lanes"] = figures.trajectories_by_lane(
-            trajectories, out_dir / "trajectories_lanes.png"
-        )
-    return files
+        ),
+        "trajectories_lanes": figures.trajectories_by_lane(
+            trajectories,
+            out_dir / "trajectories_lanes.png",
+            make_config(env_config),
+        ),
+    }
+    reasons = {
+        "training": "no training episodes (only the rule-based row finished)",
+        "trajectories_3d": figures.NOT_DRAWN,
+        "trajectories_lanes": figures.NOT_DRAWN,
+    }
+    for name, path in drawn.items():
+        if path is None:  # an older figure must not pass for this report's
+            targets[name].unlink(missing_ok=True)
+            not_drawn.append(f"{name}: not drawn, {reasons[name]}")
+        else:
+            files[name] = path
+    return files, not_drawn

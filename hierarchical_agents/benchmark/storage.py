@@ -14,7 +14,8 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
     """Call ``write(tmp)`` on a temporary file, then move it onto ``path``.
 
     The temporary file keeps ``path``'s suffix (savers such as ``save`` add
-    ``.zip`` to a name without it).
+    ``.zip`` to a name without it). The file gets the permissions of a file
+    created with ``open`` (0644 under the usual umask), not ``mkstemp``'s 0600.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(
@@ -23,10 +24,17 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0)  # reading the umask means setting it: put it back
+    os.umask(mask)
+    return mask
 
 
 def write_text(path: Path, text: str) -> None:

@@ -652,7 +652,8 @@ class RampSimulator:
         Returns:
             Columns ``t`` [s], ``uid``, ``is_cav``, ``slot``, ``x`` [m],
             ``lane`` (continuous lane number) and ``v`` [m/s], one row per
-            vehicle and step.
+            vehicle and step; and ``cav_outcome`` [M], each CAV slot's
+            :class:`Outcome` code so far.
 
         Raises:
             ValueError: If the config does not record trajectories.
@@ -667,4 +668,5 @@ class RampSimulator:
         for k in ("uid", "slot"):
             out[k] = out[k].astype(np.int64)
         out["is_cav"] = out["is_cav"].astype(bool)
+        out["cav_outcome"] = self.outcome.copy()
         return out
