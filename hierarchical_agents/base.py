@@ -9,6 +9,7 @@ checkpoint that SB3's ``CheckpointCallback`` calls.
 
 from __future__ import annotations
 
+import gzip
 import io
 import os
 import pickle
@@ -449,13 +450,23 @@ class CAVAlgorithm(ABC):
         return model
 
     def save_replay_buffer(self, path: str | Path) -> None:
-        """Pickle the replay buffers (to resume training from a checkpoint)."""
-        with open(path, "wb") as f:
+        """Pickle the replay buffers, gzip-compressed (to resume training).
+
+        Only the filled part of each buffer is written
+        (``GraphReplayBuffer.__getstate__``); padding rows and the mostly-zero
+        adjacency compress well, so a fast compression level pays.
+        """
+        with gzip.open(path, "wb", compresslevel=1) as f:
             pickle.dump(self._replay_buffers(), f, protocol=pickle.HIGHEST_PROTOCOL)
 
     def load_replay_buffer(self, path: str | Path) -> None:
-        """Restore buffers written by ``save_replay_buffer``."""
+        """Restore buffers written by ``save_replay_buffer``.
+
+        Reads the gzip files of this version and the plain pickles of 0.2.
+        """
         with open(path, "rb") as f:
+            compressed = f.read(2) == b"\x1f\x8b"  # gzip's magic number
+        with (gzip.open if compressed else open)(path, "rb") as f:
             self._set_replay_buffers(pickle.load(f))
 
 

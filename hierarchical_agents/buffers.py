@@ -14,7 +14,7 @@ their self-loop, which the extractors rebuild), and only one dimension's keys.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -87,6 +87,28 @@ class GraphReplayBuffer:
     def __len__(self) -> int:
         """Number of stored transitions."""
         return int(self.valid.sum())
+
+    _ARRAYS = (
+        "nodes", "adj", "node_mask", "valid", "actions", "rewards", "dones",
+        "next_index",
+    )  # fmt: skip
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle the filled snapshots only (the arrays are preallocated)."""
+        state = self.__dict__.copy()
+        filled = self.buffer_size if self.full else self.pos
+        for name in self._ARRAYS:
+            state[name] = state[name][:filled]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled buffer at its full capacity."""
+        for name in self._ARRAYS:
+            filled = state[name]
+            array = np.zeros((state["buffer_size"], *filled.shape[1:]), filled.dtype)
+            array[: len(filled)] = filled
+            state[name] = array
+        self.__dict__.update(state)
 
     def add_observation(self, obs: dict[str, np.ndarray]) -> int:
         """Store a snapshot and return its index (overwrites the oldest).

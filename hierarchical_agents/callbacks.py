@@ -11,6 +11,7 @@ does the same on a plain gymnasium env. SB3's episode-counting callbacks read a
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -83,23 +84,39 @@ class StopTrainingOnEpisodes(BaseCallback):
 class EpisodeCheckpointCallback(CheckpointCallback):
     """SB3's ``CheckpointCallback``, saving every ``every_episodes`` episodes.
 
-    Files are named as SB3 names them (``<prefix>_<steps>_steps.zip``).
+    Files are named as SB3 names them (``<prefix>_<steps>_steps.zip``). With
+    ``save_replay_buffer=True`` only the latest checkpoint keeps its replay
+    buffer (``keep_all_replay_buffers=False``): each one holds up to the whole
+    buffer, so keeping all would grow the folder by that much per checkpoint.
 
     Args:
         every_episodes: episodes between checkpoints (of the model's count).
+        keep_all_replay_buffers: keep the buffer file of every checkpoint.
         **kwargs: ``CheckpointCallback`` arguments other than ``save_freq``.
     """
 
-    def __init__(self, every_episodes: int, **kwargs: Any) -> None:
+    def __init__(
+        self, every_episodes: int, keep_all_replay_buffers: bool = False, **kwargs: Any
+    ) -> None:
         super().__init__(save_freq=1, **kwargs)
         if every_episodes < 1:
             raise ValueError(f"every_episodes must be >= 1, got {every_episodes}")
         self.every_episodes = every_episodes
+        self.keep_all_replay_buffers = keep_all_replay_buffers
+        self._last_replay_buffer: str | None = None
 
     def _on_step(self) -> bool:
-        if episode_ended(self) and self.model.num_episodes % self.every_episodes == 0:
-            return super()._on_step()
-        return True
+        if not (
+            episode_ended(self) and self.model.num_episodes % self.every_episodes == 0
+        ):
+            return True
+        result = super()._on_step()
+        if self.save_replay_buffer and not self.keep_all_replay_buffers:
+            current = self._checkpoint_path("replay_buffer_", extension="pkl")
+            if self._last_replay_buffer not in (None, current):
+                os.remove(self._last_replay_buffer)
+            self._last_replay_buffer = current
+        return result
 
 
 def make_callback(

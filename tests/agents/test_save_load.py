@@ -91,3 +91,41 @@ def test_learn__logs_to_csv_with_sb3_logger(tmp_path) -> None:
         "episode/success_rate",
     ):
         assert key in header
+
+
+def test_replay_buffer_file__holds_the_filled_part_only(tmp_path) -> None:
+    model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
+    sizes = []
+    for steps in (100, 400):
+        model.learn(steps, progress_bar=False, reset_num_timesteps=False)
+        model.save_replay_buffer(tmp_path / f"{steps}.pkl")
+        sizes.append((tmp_path / f"{steps}.pkl").stat().st_size)
+    capacity_bytes = sum(
+        getattr(buffer, name).nbytes
+        for buffer in (model.lane_buffer, model.follow_buffer)
+        for name in buffer._ARRAYS
+    )
+    assert sizes[0] < sizes[1] < capacity_bytes / 5  # 500 of 4000 snapshots
+    fresh = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=1, **fast_pah_kwargs())
+    fresh.load_replay_buffer(tmp_path / "400.pkl")
+    for old, new in ((model.lane_buffer, fresh.lane_buffer),
+                     (model.follow_buffer, fresh.follow_buffer)):  # fmt: skip
+        assert (new.buffer_size, new.pos, new.full) == (
+            old.buffer_size,
+            old.pos,
+            old.full,
+        )
+        for name in old._ARRAYS:
+            np.testing.assert_array_equal(getattr(new, name), getattr(old, name))
+
+
+def test_episode_checkpoints__keep_only_the_latest_replay_buffer(tmp_path) -> None:
+    model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
+    ckpt = ha.callbacks.EpisodeCheckpointCallback(
+        1, save_path=str(tmp_path), name_prefix="pah", save_replay_buffer=True
+    )
+    model.learn(300, callback=ckpt, progress_bar=False)
+    assert model.num_episodes >= 2
+    assert len(list(tmp_path.glob("pah_*_steps.zip"))) == model.num_episodes
+    (buffer,) = tmp_path.glob("pah_replay_buffer_*_steps.pkl")
+    assert buffer.name == f"pah_replay_buffer_{ckpt.num_timesteps}_steps.pkl"
