@@ -16,8 +16,11 @@ road; the lane markings are drawn once and reused for every frame.
 
 Colours: CAV slot ``k`` has ``CAV_COLORS[k % len(CAV_COLORS)]`` for the whole
 episode; HVs are light grey (:data:`HV_COLOR`) on highway-env's grey asphalt.
-A vehicle changing lanes is drawn at its fractional lane position with the
-heading of its lateral motion.
+A band of :data:`HEADER_HEIGHT` pixels above the strips shows the simulation
+time and a colour legend (CAV slots, HV). A vehicle changing lanes is drawn at
+its fractional lane position with the heading of its lateral motion. Each
+vehicle is drawn in one strip only, the one holding its centre, so a vehicle
+at a strip's end is not drawn twice.
 
 Modes: ``"rgb_array"`` draws off screen (no display is opened, so it runs
 headless) and returns an H×W×3 ``uint8`` frame; ``"human"`` opens a pygame
@@ -71,6 +74,8 @@ ROW_GAP_COLOR: Color = (30, 30, 30)
 """Colour of the band that separates two strips of the wrapped view."""
 
 ROW_GAP = 6  # [px] height of the band between two strips
+HEADER_HEIGHT = 20  # [px] band above the strips: time stamp and colour legend
+HEADER_TEXT_COLOR: Color = (235, 235, 235)
 ROAD_MARGIN = 2.0  # [m] asphalt shown beyond the outermost lane edges
 
 
@@ -85,7 +90,7 @@ class TrafficRenderer:
             long strip.
 
     Attributes:
-        frame_size: ``(width, height)`` of a frame [px].
+        frame_size: ``(width, height)`` of a frame [px], the header included.
         scaling: Zoom of the view [px/m].
     """
 
@@ -118,7 +123,10 @@ class TrafficRenderer:
         self._row_span = cfg.road_length / rows  # [m] of road per strip
         self.scaling = screen_width / self._row_span
         row_height = int(np.ceil((y_bottom - y_top) * self.scaling))
-        self.frame_size = (screen_width, rows * row_height + (rows - 1) * ROW_GAP)
+        self.frame_size = (
+            screen_width,
+            HEADER_HEIGHT + rows * row_height + (rows - 1) * ROW_GAP,
+        )
         self._row_height = row_height
 
         self._surface = WorldSurface(
@@ -128,6 +136,9 @@ class TrafficRenderer:
         self._origins = [np.array([k * self._row_span, y_top]) for k in range(rows)]
         self._backgrounds = [self._draw_background(o) for o in self._origins]
         self._frame = pygame.Surface(self.frame_size)
+        pygame.font.init()
+        self._font = pygame.font.Font(None, 18)  # pygame's bundled default font
+        self._legend = self._draw_legend()
 
         self._vehicles = [
             Vehicle(self.road, [0.0, 0.0]) for _ in range(cfg.max_vehicles)
@@ -151,6 +162,23 @@ class TrafficRenderer:
         self._surface.origin = origin
         RoadGraphics.display(self.road, self._surface)
         return self._surface.copy()
+
+    def _draw_legend(self) -> pygame.Surface:
+        """The header's colour legend (drawn once): CAV slots, then HVs."""
+        items = [
+            (CAV_COLORS[k % len(CAV_COLORS)], f"CAV {k}")
+            for k in range(self.cfg.n_cavs)
+        ] + [(HV_COLOR, "HV")]
+        labels = [self._font.render(t, True, HEADER_TEXT_COLOR) for _, t in items]
+        width = sum(16 + label.get_width() + 10 for label in labels)
+        legend = pygame.Surface((width, HEADER_HEIGHT))
+        legend.fill(ROW_GAP_COLOR)
+        x = 0
+        for (color, _), label in zip(items, labels, strict=True):
+            pygame.draw.rect(legend, color, (x, HEADER_HEIGHT // 2 - 4, 12, 8))
+            legend.blit(label, (x + 16, (HEADER_HEIGHT - label.get_height()) // 2))
+            x += 16 + label.get_width() + 10
+        return legend
 
     def _place_vehicles(self, state: TrafficState) -> list[Vehicle]:
         """Move the slot vehicles to the state's poses; return the active ones.
@@ -191,27 +219,39 @@ class TrafficRenderer:
         s, _ = lane.local_coordinates(np.array([x, 0.0]))
         return float(lane.position(s, 0.0)[1]), float(lane.heading_at(s))
 
-    def render(self, state: TrafficState) -> np.ndarray | None:
+    def render(
+        self, state: TrafficState, time: float | None = None
+    ) -> np.ndarray | None:
         """Draw ``state``.
 
         Args:
             state: The traffic to draw; its slot count must be
                 ``cfg.max_vehicles``.
+            time: Simulation time shown in the header [s]; None shows none.
 
         Returns:
             In ``"rgb_array"`` mode the frame, shape [H, W, 3], ``uint8``;
             in ``"human"`` mode ``None`` (the frame goes to the window).
         """
-        self.road.vehicles = self._place_vehicles(state)
+        vehicles = self._place_vehicles(state)
+        strip = np.array(
+            [int(v.position[0] // self._row_span) for v in vehicles], dtype=np.int64
+        )
+        strip = np.clip(strip, 0, len(self._origins) - 1)
         offscreen = self.render_mode != "human"
         self._frame.fill(ROW_GAP_COLOR)
+        self._draw_header(time)
         for k, (origin, background) in enumerate(
             zip(self._origins, self._backgrounds, strict=True)
         ):
             self._surface.origin = origin
             self._surface.blit(background, (0, 0))
+            self.road.vehicles = [
+                v for v, s in zip(vehicles, strip, strict=True) if s == k
+            ]
             RoadGraphics.display_traffic(self.road, self._surface, offscreen=offscreen)
-            self._frame.blit(self._surface, (0, k * (self._row_height + ROW_GAP)))
+            top = HEADER_HEIGHT + k * (self._row_height + ROW_GAP)
+            self._frame.blit(self._surface, (0, top))
 
         if self._screen is not None:
             pygame.event.pump()
@@ -222,6 +262,14 @@ class TrafficRenderer:
         return np.ascontiguousarray(
             np.moveaxis(pygame.surfarray.array3d(self._frame), 0, 1)
         )
+
+    def _draw_header(self, time: float | None) -> None:
+        x = 6
+        if time is not None:
+            stamp = self._font.render(f"t = {time:6.1f} s", True, HEADER_TEXT_COLOR)
+            self._frame.blit(stamp, (x, (HEADER_HEIGHT - stamp.get_height()) // 2))
+            x += stamp.get_width() + 20
+        self._frame.blit(self._legend, (x, 0))
 
     def close(self) -> None:
         """Close the window, if one is open; safe to call more than once."""

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from mixed_autonomy_env.config import RampConfig
-from mixed_autonomy_env.rendering import CAV_COLORS, HV_COLOR, TrafficRenderer
+from mixed_autonomy_env.rendering import (
+    CAV_COLORS,
+    HEADER_HEIGHT,
+    HV_COLOR,
+    ROW_GAP,
+    TrafficRenderer,
+)
 from mixed_autonomy_env.road import AUX_LANE
 from mixed_autonomy_env.sim.state import TrafficState
 
@@ -34,7 +40,9 @@ def _small_traffic(cfg: RampConfig) -> TrafficState:
 
 
 def _has_color(frame: np.ndarray, color: tuple[int, int, int]) -> bool:
-    return bool(np.all(frame == np.array(color, dtype=np.uint8), axis=-1).any())
+    """Whether the road (below the header, whose legend shows every colour) has it."""
+    road = frame[HEADER_HEIGHT:]
+    return bool(np.all(road == np.array(color, dtype=np.uint8), axis=-1).any())
 
 
 def test_render__rgb_frame_has_the_declared_shape_and_dtype() -> None:
@@ -92,3 +100,31 @@ def test_render__human_mode_draws_to_a_window_and_returns_none() -> None:
 def test_renderer__unknown_mode_raises() -> None:
     with pytest.raises(ValueError, match="render_mode"):
         TrafficRenderer(RampConfig(), "ansi")
+
+
+def test_render__header_shows_the_time_and_every_colour_of_the_legend() -> None:
+    cfg = RampConfig()
+    renderer = TrafficRenderer(cfg, "rgb_array")
+    state = TrafficState.empty(cfg.max_vehicles, cfg.n_cavs)
+    early, late = renderer.render(state, time=1.0), renderer.render(state, time=42.5)
+    header = late[:HEADER_HEIGHT]
+    for color in (*CAV_COLORS[: cfg.n_cavs], HV_COLOR):
+        assert np.all(header == np.array(color, dtype=np.uint8), axis=-1).any()
+    changed = np.any(early != late, axis=-1)
+    assert changed[:HEADER_HEIGHT].any() and not changed[HEADER_HEIGHT:].any()
+
+
+def test_render__a_vehicle_at_a_strip_end_is_drawn_in_one_strip() -> None:
+    cfg = RampConfig()
+    renderer = TrafficRenderer(cfg, "rgb_array", rows=4)
+    span = cfg.road_length / 4
+    state = TrafficState.empty(cfg.max_vehicles, cfg.n_cavs)
+    _place(state, 1, span - 1.0, 1, 1)  # centre 1 m before strip 0 ends
+    frame = renderer.render(state)
+    height = (frame.shape[0] - HEADER_HEIGHT - 3 * ROW_GAP) // 4
+    strips = [
+        frame[HEADER_HEIGHT + k * (height + ROW_GAP) :][:height] for k in range(2)
+    ]
+    colour = np.array(CAV_COLORS[1], dtype=np.uint8)
+    assert np.all(strips[0] == colour, axis=-1).any()
+    assert not np.all(strips[1] == colour, axis=-1).any()

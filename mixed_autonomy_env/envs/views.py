@@ -98,7 +98,8 @@ class RenderingMixin:
             from mixed_autonomy_env.rendering import TrafficRenderer
 
             self._renderer = TrafficRenderer(self.cfg, self.render_mode)
-        return self._renderer.render(self._episode.sim.state)
+        sim = self._episode.sim
+        return self._renderer.render(sim.state, time=sim.time)
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle/deepcopy state without the renderer (pygame surfaces).
