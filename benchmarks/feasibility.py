@@ -16,8 +16,8 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from hierarchical_agents.benchmark.cell import TEST_SEED_BASE
 from hierarchical_agents.benchmark.outcomes import OUTCOMES
+from hierarchical_agents.evaluation import TEST_SEED_BASE
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import PLANS, ScriptedPolicy, drive_episode
 

@@ -1,15 +1,10 @@
-"""``mixed-autonomy`` console command: train and evaluate the Table II agents.
-
-mixed-autonomy train --algo PAH-MLGAT --episodes 1000 --seed 0 --out runs/x
-mixed-autonomy train --algo PAH-MLGAT --episodes 500 --resume runs/x/ckpt.zip
-mixed-autonomy evaluate --model runs/x/model.zip --episodes 10 [--render]
-mixed-autonomy benchmark --profile smoke ...   (= benchmarks/run_baselines.py)
-"""
+"""``mixed-autonomy`` console command: train and evaluate the Table II agents."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -25,19 +20,50 @@ from hierarchical_agents.callbacks import (
     ProgressBarCallback,
     StopTrainingOnEpisodes,
 )
-from hierarchical_agents.evaluation import evaluate
+from hierarchical_agents.evaluation import TEST_SEED_BASE, evaluate
+from hierarchical_agents.overrides import merge, nested, parse_assignments
 from hierarchical_agents.registry import (
     ALGORITHMS,
     algorithm_env_config,
     load_algorithm,
     make_algorithm,
 )
+from mixed_autonomy_env import __version__
+
+EXAMPLES = """examples:
+  mixed-autonomy train --algo PAH-MLGAT --episodes 1000 --seed 0 --out runs/x
+      writes runs/x/model.zip, runs/x/model.replay.pkl (to resume), progress.csv,
+      TensorBoard events and runs/x/checkpoints/PAH-MLGAT_<steps>_steps.zip
+  mixed-autonomy train --algo PAH-MLGAT --episodes 500 --out runs/y \\
+      --resume runs/x/model.zip
+  mixed-autonomy evaluate --model runs/x/model.zip --episodes 10 --video ep.gif
+  mixed-autonomy benchmark --profile smoke    (= benchmarks/run_baselines.py)
+"""
+
+
+class _HelpFormatter(
+    argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter
+):
+    """Defaults shown (unless the help says them), the examples kept on their lines."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if "default" in (action.help or "") or action.default in (None, [], False):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def env_config(base: dict, items: Sequence[str]) -> dict:
+    """``base`` with the ``--env KEY=VALUE`` overrides merged in."""
+    config = dict(base)
+    for _, path, value in parse_assignments(items, "--env"):
+        config = merge(config, nested(path, value))
+    return config
 
 
 def _train(args: argparse.Namespace) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    env = make_env(algorithm_env_config(args.algo))
+    env = make_env(env_config(algorithm_env_config(args.algo), args.env))
     if args.resume:
         model = load_algorithm(args.resume, env=env)
         expected = ALGORITHMS[args.algo].algorithm_class.__name__
@@ -83,12 +109,35 @@ def replay_buffer_path(model_path: Path) -> Path:
     return model_path.with_suffix(".replay.pkl")
 
 
+def has_display() -> bool:
+    """Whether a pygame window can open (a display, or an SDL driver chosen)."""
+    if os.environ.get("SDL_VIDEODRIVER"):
+        return True
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True  # macOS and Windows have a display
+
+
 def _evaluate(args: argparse.Namespace) -> None:
+    from mixed_autonomy_env.wrappers import RecordFrames, check_video_path
+
+    if args.render and not has_display():
+        raise SystemExit(
+            "--render opens a window, and there is no display here (no DISPLAY or "
+            "WAYLAND_DISPLAY); use --video PATH.gif to record the episodes instead"
+        )
+    if args.render and args.video:
+        raise SystemExit("--render and --video exclude each other: pick one")
+    video = check_video_path(args.video) if args.video else None
     model = load_algorithm(args.model)
     # Multilevel F nodes carry a_L, basic ones do not (docs/environment.md).
     column = lane_command_column(model.observation_space)
     graph = "multilevel" if column is not None else "basic"
-    env = make_env({"graph": graph}, render_mode="human" if args.render else None)
+    config = env_config({"graph": graph}, args.env)
+    render_mode = "human" if args.render else "rgb_array" if video else None
+    env = make_env(config, render_mode=render_mode)
+    if video is not None:
+        env = RecordFrames(env)
     model.set_env(env)
     results = evaluate(
         model,
@@ -98,33 +147,107 @@ def _evaluate(args: argparse.Namespace) -> None:
         render=args.render,
         progress_bar=True,
     )
+    keys = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
+    print("episode  seed     " + "  ".join(f"{k:>16}" for k in keys))
+    for k, result in enumerate(results):
+        values = "  ".join(f"{result.get(key, float('nan')):16.2f}" for key in keys)
+        print(f"{k:7d}  {args.seed + k:7d}  {values}")
     summary = {
-        key: float(np.mean([r[key] for r in results if key in r])) for key in results[0]
+        key: float(np.nanmean([r[key] for r in results if key in r]))
+        for key in results[0]
     }
     print(json.dumps(summary, indent=2))
+    if video is not None:
+        frames = env.save_gif(video, fps=1.0 / env.unwrapped.cfg.dt)
+        print(f"video: {video} ({frames} frames)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mixed-autonomy``."""
-    parser = argparse.ArgumentParser(prog="mixed-autonomy", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="mixed-autonomy",
+        description="Train and evaluate the algorithms of Table II on the "
+        "MixedAutonomyRamp env;\nrun the benchmark that prints Table IV.",
+        epilog=EXAMPLES,
+        formatter_class=_HelpFormatter,
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"%(prog)s {__version__}"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    train = sub.add_parser("train", help="train one algorithm of Table II")
-    train.add_argument("--algo", choices=list(ALGORITHMS), default="PAH-MLGAT")
+    train = sub.add_parser(
+        "train",
+        help="train one algorithm of Table II",
+        description="Train one algorithm of Table II; save the model, its replay "
+        "buffer,\ncheckpoints and logs in --out.",
+        formatter_class=_HelpFormatter,
+    )
+    train.add_argument(
+        "--algo", choices=list(ALGORITHMS), default="PAH-MLGAT", help="algorithm"
+    )
     train.add_argument(
         "--episodes", type=int, default=1000, help="episodes to train (in this call)"
     )
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--out", default="runs/train")
-    train.add_argument("--checkpoint-every", type=int, default=50, help="episodes")
-    train.add_argument("--resume", help="checkpoint zip to continue from")
+    train.add_argument("--seed", type=int, default=0, help="training seed")
+    train.add_argument(
+        "--out",
+        default="runs/train",
+        help="folder for model.zip, model.replay.pkl, logs and checkpoints/",
+    )
+    train.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=50,
+        help="episodes between checkpoints (only the latest keeps its replay buffer)",
+    )
+    train.add_argument(
+        "--resume",
+        help="model or checkpoint zip to continue from (its replay "
+        "buffer beside it is loaded when present)",
+    )
+    train.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env config override (repeatable), e.g. route_features=True; "
+        "evaluate the model with the same",
+    )
     train.set_defaults(func=_train)
 
-    ev = sub.add_parser("evaluate", help="greedy test episodes of a saved model")
-    ev.add_argument("--model", required=True)
-    ev.add_argument("--episodes", type=int, default=10)
-    ev.add_argument("--seed", type=int, default=1000)
-    ev.add_argument("--render", action="store_true")
+    ev = sub.add_parser(
+        "evaluate",
+        help="greedy test episodes of a saved model",
+        description="Greedy test episodes of a saved model: one line per episode "
+        "(seed and outcome\nshares), then the mean of every metric.",
+        formatter_class=_HelpFormatter,
+    )
+    ev.add_argument("--model", required=True, help="model zip (from train)")
+    ev.add_argument("--episodes", type=int, default=10, help="test episodes")
+    ev.add_argument(
+        "--seed",
+        type=int,
+        default=TEST_SEED_BASE,
+        help="seed of the first episode, episode k uses seed + k (default: the "
+        "benchmark's test seeds of training seed 0, %(default)s)",
+    )
+    ev.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env config override, as the benchmark's (repeatable), e.g. "
+        "route_features=True",
+    )
+    ev.add_argument(
+        "--render", action="store_true", help="show the episodes in a window"
+    )
+    ev.add_argument(
+        "--video",
+        metavar="PATH.gif",
+        help="record the episodes into an animated GIF (works headless)",
+    )
     ev.set_defaults(func=_evaluate)
 
     bench = sub.add_parser(

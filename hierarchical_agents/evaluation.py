@@ -11,6 +11,12 @@ from tqdm.auto import tqdm
 from hierarchical_agents.adapter import INFO_METRICS, slot_rewards
 from hierarchical_agents.base import CAVAlgorithm
 
+TEST_SEED_BASE = 1_000_000
+"""Test episodes use seeds from here on (the benchmark's training seed s tests
+on ``TEST_SEED_BASE + 1000 s + k``); training episode k of seed s uses
+``s + k`` (see ``CAVAlgorithm``), so the two never meet below a million
+training episodes."""
+
 
 def evaluate(
     model: CAVAlgorithm,

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hierarchical_agents.benchmark.cell import TEST_SEED_BASE  # its test episodes
+from hierarchical_agents.evaluation import (
+    TEST_SEED_BASE,
+)  # the benchmark's test episodes
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import ScriptedDriver, ScriptedPolicy, drive_episode
 

@@ -50,7 +50,7 @@ from hierarchical_agents.benchmark.storage import (
     write_text,
 )
 from hierarchical_agents.callbacks import episode_ended
-from hierarchical_agents.evaluation import evaluate
+from hierarchical_agents.evaluation import TEST_SEED_BASE, evaluate
 from hierarchical_agents.registry import (
     algorithm_env_config,
     load_algorithm,
@@ -58,21 +58,6 @@ from hierarchical_agents.registry import (
 )
 from mixed_autonomy_env import MixedAutonomyRampEnv, __version__
 from mixed_autonomy_env.scripted import ScriptedPolicy
-
-TEST_SEED_BASE = 1_000_000
-"""Test episodes use seeds from here on; training episode k of seed s uses
-``s + k`` (see ``CAVAlgorithm``), so the two never meet below a million
-training episodes."""
-
-TEST_METRICS = (
-    "success_rate",
-    "n_braking",
-    "travel_time",
-    "energy",
-    "reward_L",
-    "reward_F",
-)
-"""The per-episode test metrics of Table IV (docs/environment.md § Metrics)."""
 
 
 @dataclass(frozen=True)

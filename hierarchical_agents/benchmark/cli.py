@@ -15,7 +15,6 @@ and seed, so a run of one algorithm keeps the others in the table.
 from __future__ import annotations
 
 import argparse
-import ast
 import sys
 import time
 from collections.abc import Sequence
@@ -34,6 +33,7 @@ from hierarchical_agents.benchmark.profiles import (
     get_profile,
 )
 from hierarchical_agents.benchmark.report import write_report
+from hierarchical_agents.overrides import merge, nested, parse_assignments
 from mixed_autonomy_env import __version__
 
 
@@ -129,50 +129,6 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
     return p
 
 
-def _value(text: str) -> Any:
-    try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return text
-
-
-def parse_assignments(
-    items: Sequence[str], what: str
-) -> list[tuple[str | None, list[str], Any]]:
-    """Parse ``[ALGO:]a.b=value`` items into (algorithm, key path, value).
-
-    Raises:
-        ValueError: On an item without ``=`` or with an unknown algorithm.
-    """
-    out = []
-    for item in items:
-        target, sep, value = item.partition("=")
-        if not sep or not target:
-            raise ValueError(f"{what} {item!r}: expected [ALGO:]KEY=VALUE")
-        algorithm, colon, key = target.rpartition(":")
-        if colon and algorithm not in ALL_ROWS:
-            raise ValueError(f"{what} {item!r}: unknown algorithm {algorithm!r}")
-        out.append((algorithm or None, key.split("."), _value(value)))
-    return out
-
-
-def _nested(path: list[str], value: Any) -> dict[str, Any]:
-    out: dict[str, Any] = {path[-1]: value}
-    for key in reversed(path[:-1]):
-        out = {key: out}
-    return out
-
-
-def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    merged = dict(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
 def build_specs(
     args: argparse.Namespace,
     algorithms: Sequence[str] | None = None,
@@ -201,18 +157,16 @@ def build_specs(
     }
     profile = profile.with_changes(**changes)
     out = args.out or Path("results") / profile.name
-    sets = parse_assignments(args.set, "--set")
+    sets = parse_assignments(args.set, "--set", ALL_ROWS)
     env_config: dict[str, Any] = {}
-    for algorithm, path, value in parse_assignments(args.env, "--env"):
-        if algorithm is not None:
-            raise ValueError("--env applies to every cell: no ALGO: prefix")
-        env_config = _merge(env_config, _nested(path, value))
+    for _, path, value in parse_assignments(args.env, "--env"):
+        env_config = merge(env_config, nested(path, value))
     specs = []
     for algorithm in profile.algorithms:
         overrides = exploration_overrides(algorithm, profile)
         for target, path, value in sets:
             if target in (None, algorithm):
-                overrides = _merge(overrides, _nested(path, value))
+                overrides = merge(overrides, nested(path, value))
         for seed in profile.seeds:
             specs.append(
                 CellSpec(

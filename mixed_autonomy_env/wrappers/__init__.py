@@ -7,6 +7,7 @@ gymnasium view (``gymnasium.make("MixedAutonomyRamp-v0")``):
   the ``Dict(lane, accel)`` action as a space stock SB3 algorithms accept
   (PPO/SAC/TD3, PPO/A2C, DQN).
 - :class:`NumericInfo`: numeric infos with fixed keys.
+- :class:`RecordFrames`: an episode's frames, written as an animated GIF.
 
 PettingZoo view (``mixed_autonomy_env.parallel_env(fixed_agents=True)``):
 
@@ -27,6 +28,7 @@ from mixed_autonomy_env.wrappers.actions import (
 from mixed_autonomy_env.wrappers.flatten import FlatObservation, GraphFlattener
 from mixed_autonomy_env.wrappers.info import NumericInfo, metric_names, numeric_info
 from mixed_autonomy_env.wrappers.parallel import ParallelAdapter
+from mixed_autonomy_env.wrappers.video import RecordFrames, check_video_path
 
 __all__ = [
     "BoxAction",
@@ -39,6 +41,8 @@ __all__ = [
     "MultiDiscreteActionCodec",
     "NumericInfo",
     "ParallelAdapter",
+    "RecordFrames",
+    "check_video_path",
     "default_accels",
     "metric_names",
     "numeric_info",
