@@ -181,7 +181,7 @@ class CAVAlgorithm(ABC):
         ]
 
     def accel_from_normalised(self, u: np.ndarray) -> np.ndarray:
-        """Map [-1, 0, 1] piecewise linearly to [a_dec, 0, a_acc] [m/s²].
+        """Map [-1, 0, 1] piecewise linearly to (a_dec, 0, a_acc) [m/s²].
 
         Zero maps to zero (not to the middle of the asymmetric range, -1 m/s²
         by default), so an untrained actor keeps its speed instead of braking
