@@ -130,3 +130,17 @@ def test_numpy_integer_seeds_equal_python_ones():
         first = a[0] if isinstance(env, gymnasium.Env) else a[0]["cav_0"]
         second = b[0] if isinstance(env, gymnasium.Env) else b[0]["cav_0"]
         np.testing.assert_array_equal(first[key], second[key])
+
+
+def test_parallel_env__is_freed_when_dropped():
+    """Spaces are returned from attributes, not a class-level cache keyed by self."""
+    import gc
+    import weakref
+
+    env = mixed_autonomy_env.parallel_env()
+    assert env.observation_space("cav_0") is env.observation_space("cav_0")
+    assert env.action_space("cav_1") is env.action_space("cav_1")
+    ref = weakref.ref(env)
+    del env
+    gc.collect()
+    assert ref() is None

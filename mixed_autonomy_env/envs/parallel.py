@@ -22,7 +22,6 @@ See ``docs/environment.md`` for the full tables.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -70,13 +69,11 @@ class MixedAutonomyRampParallelEnv(RenderingMixin, ParallelEnv):
         )
         self._act_space = agent_action_space(self.cfg)
 
-    @functools.cache  # noqa: B019 - PettingZoo's idiom: the same space object
     def observation_space(self, agent: str) -> spaces.Dict:
         """Observation space of ``agent`` (the same object on every call)."""
         self._check_agent(agent)
         return self._obs_space
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Dict:
         """Action space of ``agent`` (the same object on every call)."""
         self._check_agent(agent)

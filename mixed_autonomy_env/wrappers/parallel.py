@@ -12,7 +12,6 @@ per agent, any of: the flat ``Box`` observation of
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -63,13 +62,11 @@ class ParallelAdapter(BaseParallelWrapper):
             self._act_space = self._codec.space
         self._metrics = metric_names(env.unwrapped.cfg) if numeric_infos else None
 
-    @functools.cache  # noqa: B019 - PettingZoo's idiom: the same space object
     def observation_space(self, agent: str) -> spaces.Space:
         """Observation space of ``agent`` (the same object on every call)."""
         self.env.observation_space(agent)  # validates the name
         return self._obs_space
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Space:
         """Action space of ``agent`` (the same object on every call)."""
         self.env.action_space(agent)
