@@ -7,7 +7,17 @@ the default update schedule (Table III interpretation, docs/agents.md):
 inference + F updates × gradient_steps / train_freq + L updates ×
 gradient_steps / (train_freq · Δ). Prints medians [ms].
 
+With ``--end-to-end``, each algorithm of Table II instead runs ``learn`` on the
+real env (the default traffic, the graph mode it needs): a warm-up past every
+``learning_starts``, then ``--steps`` timed env steps, split into acting
+(observation to tensors, the learners' ``act``: forward passes and
+exploration), the env's ``step``, the updates (``_train``: sampling and
+gradient steps) and the rest (replay writes, bookkeeping). Updates come in
+bursts (F: 50 gradient steps every 200 env steps), so ``--steps`` should be a
+multiple of 200.
+
     python benchmarks/perf_learner.py [--repeats 30] [--threads 1]
+    python benchmarks/perf_learner.py --end-to-end [--steps 2000] [--algos ...]
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -28,10 +39,16 @@ from hierarchical_agents import (
     MGATExtractor,
     MLMGATExtractor,
     MLPExtractor,
+    make_env,
 )
 from hierarchical_agents.buffers import GraphReplayBuffer
 from hierarchical_agents.gddqn import GDDQN
 from hierarchical_agents.gdpg import GDPG
+from hierarchical_agents.registry import (
+    ALGORITHMS,
+    algorithm_env_config,
+    make_algorithm,
+)
 
 N, M, F_L, F_F, DELTA = 50, 5, 10, 7, 5
 
@@ -87,12 +104,72 @@ def median_ms(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+class Stopwatch:
+    """Sums the wall time of the calls to the functions it wraps [s]."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+
+    def wrap(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """``fn``, timed into :attr:`seconds`."""
+        """``fn``, timed into :attr:`seconds`."""
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+
+        return timed
+
+
+def end_to_end(algorithms: list[str], steps: int, warmup: int) -> None:
+    """Time ``learn`` on the real env per algorithm; print ms per env step."""
+    print(f"learn on the real env: {warmup} warm-up steps, then {steps} timed")
+    print(
+        f"{'algorithm':<10} {'total':>7} {'act':>7} {'env':>7} {'update':>7}"
+        f" {'other':>7}   [ms per env step]"
+    )
+    for name in algorithms:
+        env = make_env(algorithm_env_config(name))
+        model = make_algorithm(name, env, seed=0)
+        model.learn(warmup, progress_bar=False)
+        act, env_step, update = Stopwatch(), Stopwatch(), Stopwatch()
+        # Instance attributes shadow the methods for this model only. Acting is
+        # the observation-to-tensor conversion and the learners' act().
+        model.obs_tensor = act.wrap(model.obs_tensor)
+        for learner in ("lane_agent", "follow_agent", "agent"):
+            if hasattr(model, learner):
+                agent = getattr(model, learner)
+                agent.act = act.wrap(agent.act)
+        model._train = update.wrap(model._train)
+        env.step = env_step.wrap(env.step)
+        start = time.perf_counter()
+        model.learn(steps, progress_bar=False, reset_num_timesteps=False)
+        total = time.perf_counter() - start
+        parts = [act.seconds, env_step.seconds, update.seconds]
+        ms = [1e3 * x / steps for x in (total, *parts, total - sum(parts))]
+        print(f"{name:<10} " + " ".join(f"{x:>7.2f}" for x in ms))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument(
+        "--end-to-end", action="store_true", help="time learn() on the real env"
+    )
+    parser.add_argument("--steps", type=int, default=2000, help="timed env steps")
+    parser.add_argument(
+        "--warmup", type=int, default=6000, help="env steps before timing"
+    )
+    parser.add_argument("--algos", nargs="+", choices=list(ALGORITHMS))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if args.end_to_end:
+        end_to_end(args.algos or list(ALGORITHMS), args.steps, args.warmup)
+        return
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     space = observation_space()
