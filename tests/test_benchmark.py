@@ -96,10 +96,9 @@ def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
     out, _ = first_run
     record = read_json(out / "cells" / "PAH-DNN" / "seed_0" / "settings.json")
     assert record["settings"]["train_episodes"] == 1
-    assert record["settings"]["env_config"] == {
-        "episode_seconds": 25,
-        "cav_spawn_window": 5,
-    }
+    env_config = record["settings"]["env_config"]  # resolved: defaults filled in
+    assert (env_config["episode_seconds"], env_config["cav_spawn_window"]) == (25, 5)
+    assert env_config["graph"] == "basic" and env_config["n_cavs"] == 5
     assert record["version"]
     umask = os.umask(0)
     os.umask(umask)

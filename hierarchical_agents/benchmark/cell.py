@@ -56,7 +56,7 @@ from hierarchical_agents.registry import (
     load_algorithm,
     make_algorithm,
 )
-from mixed_autonomy_env import MixedAutonomyRampEnv, __version__
+from mixed_autonomy_env import MixedAutonomyRampEnv, __version__, make_config
 from mixed_autonomy_env.scripted import ScriptedPolicy
 
 
@@ -103,8 +103,12 @@ REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", "test_episodes.c
 def cell_settings(spec: CellSpec) -> dict[str, Any]:
     """What decides a cell's results, as JSON values (tuples become lists).
 
-    The checkpoint period and the output folder are left out: they change
-    where and how often a cell saves, not what it learns.
+    The env config is recorded resolved (every field of ``RampConfig``, its
+    defaults filled in), so that a change of an env default between two runs
+    counts as a change of settings, and two spellings of one config match. The
+    constructor overrides are recorded as given. The checkpoint period and the
+    output folder are left out: they change where and how often a cell saves,
+    not what it learns.
     """
     settings = {
         "algorithm": spec.algorithm,
@@ -112,7 +116,7 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
         "train_episodes": spec.train_episodes,
         "test_episodes": spec.test_episodes,
         "overrides": spec.overrides,
-        "env_config": spec.env_config,
+        "env_config": asdict(make_config(cell_env_config(spec))),
     }
     return json.loads(json.dumps(settings, sort_keys=True))
 
@@ -302,15 +306,17 @@ def run_cell(spec: CellSpec) -> CellResult:
     return result
 
 
-def make_env(spec: CellSpec, record_trajectories: bool = False) -> MixedAutonomyRampEnv:
-    """The env of a cell: what its algorithm needs plus the extra config."""
+def cell_env_config(
+    spec: CellSpec, record_trajectories: bool = False
+) -> dict[str, Any]:
+    """The env config of a cell: the extra config plus what its algorithm needs."""
     needs = {} if spec.algorithm == RULE_BASED else algorithm_env_config(spec.algorithm)
-    config = {
-        **spec.env_config,
-        **needs,
-        "record_trajectories": record_trajectories,
-    }
-    return MixedAutonomyRampEnv(config=config)
+    return {**spec.env_config, **needs, "record_trajectories": record_trajectories}
+
+
+def make_env(spec: CellSpec, record_trajectories: bool = False) -> MixedAutonomyRampEnv:
+    """The env of a cell (:func:`cell_env_config`)."""
+    return MixedAutonomyRampEnv(config=cell_env_config(spec, record_trajectories))
 
 
 def _train_and_test(spec: CellSpec) -> CellResult:
