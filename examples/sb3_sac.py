@@ -5,11 +5,11 @@ range SAC's squashed Gaussian and TD3's tanh actor produce), then gymnasium's
 ``RecordEpisodeStatistics``, which owns ``info["episode"]`` ({r, l, t}); the
 env's metrics stay in ``info["metrics"]``.
 
-Replay memory: one flat observation is 5905 float32 values at the defaults
-(23.6 KB), and SAC keeps two per transition unless
+Replay memory: one flat observation is 6105 float32 values at the defaults
+(24.4 KB), and SAC keeps two per transition unless
 ``optimize_memory_usage`` (not combinable with timeout handling), so SB3's
-default ``buffer_size`` of 1e6 would need about 47 GB. ``--buffer-size``
-defaults to 20 000 transitions, about 0.95 GB.
+default ``buffer_size`` of 1e6 would need about 49 GB. ``--buffer-size``
+defaults to 20 000 transitions, about 0.98 GB.
 
     python examples/sb3_sac.py --timesteps 20000
 

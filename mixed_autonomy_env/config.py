@@ -192,7 +192,8 @@ class RampConfig:
         episode_seconds: Time limit of an episode [s].
         graph: Observation graph mode, ``"multilevel"`` or ``"basic"``.
         route_features: Add each CAV's distances to the acceleration-lane end
-            and to the diverge point to the node features (not in the paper).
+            and to the diverge point to the node features (on by default; not
+            in the paper, whose state is ``route_features=False``).
         record_trajectories: Keep every vehicle's (t, x, lane, v) history.
         graph_params: Graph thresholds and weight constants.
         reward: Every reward constant.
@@ -220,7 +221,7 @@ class RampConfig:
     lane_decision_interval: int = 5
     episode_seconds: float = 150.0
     graph: str = "multilevel"
-    route_features: bool = False
+    route_features: bool = True
     record_trajectories: bool = False
     graph_params: GraphConfig = field(default_factory=GraphConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

@@ -74,7 +74,7 @@ def test_torchrl_collector():
     )
     assert [batch.numel() for batch in out["batches"]] == [64, 64, 64]
     first = out["batches"][0]
-    assert first["next", "cav", "observation"].shape == (64, 2, 5951)
+    assert first["next", "cav", "observation"].shape == (64, 2, 6151)
     assert first["next", "cav", "info", "padded"].shape == (64, 2)
     assert len(out["episodes"]) == 3  # one 50-step episode per 64 frames
     _check_episodes(out["episodes"], with_sb3_stats=False)

@@ -22,8 +22,9 @@ from mixed_autonomy_env.sim.lanes import LaneOccupancy
 from mixed_autonomy_env.sim.state import TrafficState
 
 M, N = 3, 10
-ML = RampConfig(n_cavs=M, max_vehicles=N)
-BASIC = RampConfig(n_cavs=M, max_vehicles=N, graph="basic")
+# The paper's features (route features are on by default, tested on their own).
+ML = RampConfig(n_cavs=M, max_vehicles=N, route_features=False)
+BASIC = RampConfig(n_cavs=M, max_vehicles=N, graph="basic", route_features=False)
 
 
 def make_state(cavs, hvs, n=N, m=M):
@@ -183,9 +184,9 @@ def test_route_features__distances_to_the_merge_end_and_the_diverge(graph):
         assert not nodes[node_of(state, 5), [merge, diverge]].any()  # HV
         assert not nodes[2].any()  # absent CAV slot
     # The other features are untouched; a_L stays last in nodes_F.
-    plain = observe(
-        state, RampConfig(n_cavs=M, max_vehicles=N, graph=graph), np.array([0, 1, 0])
-    )
+    paper = RampConfig(n_cavs=M, max_vehicles=N, graph=graph, route_features=False)
+    plain = observe(state, paper, np.array([0, 1, 0]))
+    assert RampConfig().route_features  # on by default
     names_l, names_f = feature_names(graph, True)
     keep_l = [i for i, n in enumerate(names_l) if not n.startswith("d_")]
     keep_f = [i for i, n in enumerate(names_f) if not n.startswith("d_")]

@@ -37,13 +37,14 @@ def test_flat_observation_layout_round_trips():
     assert flat.dtype == np.float32 and flat in flattener.space
     for key, part in flattener.layout.items():
         np.testing.assert_array_equal(flat[part], np.ravel(obs[key]).astype(np.float32))
-    # Default sizes: 5905 centralised, 5950 per agent, 5951 with agent_mask.
-    assert FlatObservation(_gym(None)).observation_space.shape == (5905,)
+    # Default sizes (route features on): 6105 centralised, 6150 per agent, 6151
+    # with agent_mask; 200 fewer with route_features=False.
+    assert FlatObservation(_gym(None)).observation_space.shape == (6105,)
     penv = mixed_autonomy_env.parallel_env()
-    assert GraphFlattener(penv.observation_space("cav_0")).space.shape == (5950,)
+    assert GraphFlattener(penv.observation_space("cav_0")).space.shape == (6150,)
     fixed = mixed_autonomy_env.parallel_env(fixed_agents=True)
     per_agent = GraphFlattener(fixed.observation_space("cav_0"))
-    assert per_agent.space.shape == (5951,)
+    assert per_agent.space.shape == (6151,)
     observations, _ = fixed.reset(seed=0)
     vector = per_agent(observations["cav_3"])
     ego = vector[per_agent.layout["ego"]]

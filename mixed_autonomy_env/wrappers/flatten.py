@@ -9,8 +9,9 @@ values. Bounds are those of the entries (``[0, 1]`` for the one-hot parts), so
 the features keep their units and normalisation: speeds / 35 m/s, positions /
 1000 m, lanes / 2, κ dimensionless, edge weights in [0, 1].
 :attr:`GraphFlattener.layout` gives each key's slice, to cut the vector back.
-At the defaults the centralised vector has 5905 entries, the per-agent one
-5950 (5951 with ``agent_mask`` in fixed-agent mode).
+At the defaults the centralised vector has 6105 entries, the per-agent one
+6150 (6151 with ``agent_mask`` in fixed-agent mode); 200 fewer each with
+``route_features=False``.
 """
 
 from __future__ import annotations

@@ -156,10 +156,11 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
 @pytest.mark.slow
 def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
     # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
-    # default scenario, exploration scaled to that budget, then its 10 greedy
-    # test episodes (50 CAV trips). Seeds 0, 1, 2 of the quick profile exit
-    # 98 %, 42 % and 68 % (docs/agents.md); seed 1 is the worst of them, and
-    # the test asks ≥ 30 %. Untrained, no CAV exits. About 10 min on one core.
+    # default scenario (route features on), exploration scaled to that budget,
+    # then its 10 greedy test episodes (50 CAV trips). Seeds 0, 1, 2 of the
+    # quick profile exit 82 %, 82 % and 92 % (docs/agents.md); the test asks
+    # ≥ 60 %, the paper-faithful state without route features gave 42 % on this
+    # seed. Untrained, no CAV exits. About 10 min on one core.
     from hierarchical_agents.benchmark.cell import CellSpec
     from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
     from mixed_autonomy_env import MixedAutonomyRampEnv
@@ -182,7 +183,7 @@ def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
         callback=lambda *_: model.num_episodes < episodes,
         progress_bar=False,
     )
-    assert success(10) >= 0.3
+    assert success(10) >= 0.6
 
 
 def lane_learner(name: str, seed: int) -> tuple[Any, Any]:
