@@ -93,7 +93,10 @@ class ScriptedDriver:
         """Commands of every CAV slot for the simulator's current state.
 
         Returns:
-            ``(accel, lane_command)``: [m/s^2] and {-1, 0, 1}, shape [M] each.
+            ``(accel, lane_command)``, shape [M] each: accelerations [m/s^2] and
+            lane commands in the *simulator's* encoding (-1 left, 0 keep, +1
+            right), not the env's action encoding; :meth:`env_action` gives
+            the env's.
         """
         s, m, cfg = sim.state, sim.n_cavs, sim.cfg
         x, lane = s.x[:m], s.lane[:m]
