@@ -34,8 +34,8 @@ TRAINING_PANELS = (
     ("ep_reward_L", "L reward per episode"),
     ("ep_reward_F", "F reward per episode"),
     ("episode/success_rate", "success rate"),
-    ("episode/travel_time", "travel time [s]"),
-    ("episode/energy", "energy [MJ per CAV]"),
+    ("episode/travel_time", "travel time [s], every CAV"),
+    ("episode/energy", "energy [MJ per CAV], every CAV"),
 )
 OUTCOME_MARKERS = {
     int(Outcome.EXITED): ("^", "tab:green", "exit"),
