@@ -253,4 +253,6 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
 
 
 def _percent(fraction: float) -> str:
-    return "–" if not np.isfinite(fraction) else f"{100 * fraction:+.1f}%"
+    if not np.isfinite(fraction):
+        return "–"
+    return f"{100 * fraction + 0.0:+.1f}%"  # + 0.0: no "-0.0%" for a tie
