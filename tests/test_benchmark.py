@@ -98,7 +98,7 @@ def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
     assert record["settings"]["train_episodes"] == 1
     env_config = record["settings"]["env_config"]  # resolved: defaults filled in
     assert (env_config["episode_seconds"], env_config["cav_spawn_window"]) == (25, 5)
-    assert env_config["graph"] == "basic" and env_config["n_cavs"] == 5
+    assert env_config["route_features"] is True and env_config["n_cavs"] == 5
     assert record["version"]
     umask = os.umask(0)
     os.umask(umask)

@@ -38,6 +38,9 @@ torch.set_num_threads(1)
 SLOW = pytest.mark.slow
 
 TINY_ROAD: dict[str, Any] = {
+    # The paper's state: the thresholds below were measured on it (the route
+    # features, on by default, are measured by the default-traffic test).
+    "route_features": False,
     "n_cavs": 1,
     "hv_flows": (0, 0, 0),
     "road_length": 200.0,
