@@ -21,7 +21,7 @@ from hierarchical_agents.callbacks import (
     StopTrainingOnEpisodes,
 )
 from hierarchical_agents.evaluation import TEST_SEED_BASE, evaluate
-from hierarchical_agents.overrides import merge, nested, parse_assignments
+from hierarchical_agents.overrides import env_overrides, merge
 from hierarchical_agents.registry import (
     ALGORITHMS,
     algorithm_env_config,
@@ -41,7 +41,7 @@ EXAMPLES = """examples:
 """
 
 
-class _HelpFormatter(
+class HelpFormatter(
     argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter
 ):
     """Defaults shown (unless the help says them), the examples kept on their lines."""
@@ -54,10 +54,7 @@ class _HelpFormatter(
 
 def env_config(base: dict, items: Sequence[str]) -> dict:
     """``base`` with the ``--env KEY=VALUE`` overrides merged in."""
-    config = dict(base)
-    for _, path, value in parse_assignments(items, "--env"):
-        config = merge(config, nested(path, value))
-    return config
+    return merge(base, env_overrides(items))
 
 
 def _train(args: argparse.Namespace) -> None:
@@ -169,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train and evaluate the algorithms of Table II on the "
         "MixedAutonomyRamp env;\nrun the benchmark that prints Table IV.",
         epilog=EXAMPLES,
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     parser.add_argument(
         "--version", action="version", version=f"%(prog)s {__version__}"
@@ -181,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="train one algorithm of Table II",
         description="Train one algorithm of Table II; save the model, its replay "
         "buffer,\ncheckpoints and logs in --out.",
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     train.add_argument(
         "--algo", choices=list(ALGORITHMS), default="PAH-MLGAT", help="algorithm"
@@ -221,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="greedy test episodes of a saved model",
         description="Greedy test episodes of a saved model: one line per episode "
         "(seed and outcome\nshares), then the mean of every metric.",
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     ev.add_argument("--model", required=True, help="model zip (from train)")
     ev.add_argument("--episodes", type=int, default=10, help="test episodes")

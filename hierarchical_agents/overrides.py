@@ -62,3 +62,11 @@ def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
         else:
             merged[key] = value
     return merged
+
+
+def env_overrides(items: Sequence[str]) -> dict[str, Any]:
+    """``--env KEY=VALUE`` items (no prefix) as one nested config dict."""
+    config: dict[str, Any] = {}
+    for _, path, value in parse_assignments(items, "--env"):
+        config = merge(config, nested(path, value))
+    return config

@@ -100,6 +100,11 @@ REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", "test_episodes.c
 """What a rerun would reuse from a cell folder (so settings must match)."""
 
 
+def has_results(folder: Path) -> bool:
+    """Whether ``folder`` holds anything a rerun would reuse."""
+    return any((folder / name).exists() for name in REUSABLE_FILES)
+
+
 def cell_settings(spec: CellSpec) -> dict[str, Any]:
     """What decides a cell's results, as JSON values (tuples become lists).
 
@@ -146,7 +151,7 @@ def settings_conflict(spec: CellSpec) -> str | None:
     conflict: running the cell records the new settings.
     """
     folder = spec.folder
-    if not any((folder / name).exists() for name in REUSABLE_FILES):
+    if not has_results(folder):
         return None
     path = folder / SETTINGS_FILE
     if not path.exists():
@@ -290,7 +295,7 @@ def run_cell(spec: CellSpec) -> CellResult:
     if result_file.exists():
         return CellResult(**read_json(result_file))
     folder.mkdir(parents=True, exist_ok=True)
-    if not any((folder / name).exists() for name in REUSABLE_FILES):
+    if not has_results(folder):
         write_settings(spec)  # a fresh start (a resumed cell keeps its record)
     torch.set_num_threads(1)  # cells run side by side, one core each
     try:

@@ -19,7 +19,6 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from tqdm.auto import tqdm
 
@@ -33,19 +32,14 @@ from hierarchical_agents.benchmark.profiles import (
     get_profile,
 )
 from hierarchical_agents.benchmark.report import write_report
-from hierarchical_agents.overrides import merge, nested, parse_assignments
+from hierarchical_agents.cli import HelpFormatter
+from hierarchical_agents.overrides import (
+    env_overrides,
+    merge,
+    nested,
+    parse_assignments,
+)
 from mixed_autonomy_env import __version__
-
-
-class _HelpFormatter(
-    argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter
-):
-    """Defaults shown (unless the help says them), the examples kept on their lines."""
-
-    def _get_help_string(self, action: argparse.Action) -> str | None:
-        if "default" in (action.help or "") or action.default in (None, []):
-            return action.help
-        return super()._get_help_string(action)
 
 
 def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
@@ -60,7 +54,7 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
         f"  {prog} --profile quick --algos PAH-MLGAT --env route_features=True\n"
         "writes <out>/table_iv.md|csv, outcomes.md|csv, training_curves.png, "
         "trajectories_3d.png, trajectories_lanes.png and cells/<algo>/seed_<s>/",
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     p.add_argument(
@@ -158,9 +152,7 @@ def build_specs(
     profile = profile.with_changes(**changes)
     out = args.out or Path("results") / profile.name
     sets = parse_assignments(args.set, "--set", ALL_ROWS)
-    env_config: dict[str, Any] = {}
-    for _, path, value in parse_assignments(args.env, "--env"):
-        env_config = merge(env_config, nested(path, value))
+    env_config = env_overrides(args.env)
     specs = []
     for algorithm in profile.algorithms:
         overrides = exploration_overrides(algorithm, profile)
