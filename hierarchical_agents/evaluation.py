@@ -17,6 +17,11 @@ on ``TEST_SEED_BASE + 1000 s + k``); training episode k of seed s uses
 ``s + k`` (see ``CAVAlgorithm``), so the two never meet below a million
 training episodes."""
 
+VALIDATION_SEED_BASE = 2_000_000
+"""Validation episodes (model selection during training) use seeds from here
+on: seed s validates on ``VALIDATION_SEED_BASE + 1000 s + k``, disjoint from
+its training and test episodes."""
+
 
 def evaluate(
     model: CAVAlgorithm,

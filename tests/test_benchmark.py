@@ -219,3 +219,46 @@ def test_ray_backend__runs_cells_as_tasks(tmp_path):
     proc = _run(tmp_path, "--backend", "ray", "--algos", "PAH-DNN")
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "cells" / "PAH-DNN" / "seed_0" / "result.json").exists()
+
+
+def test_validation__tests_the_best_model_and_leaves_training_unchanged(tmp_path):
+    from hierarchical_agents.benchmark.cell import CellSpec, read_csv, run_cell
+
+    spec = CellSpec(
+        algorithm="PAH-DNN",
+        seed=2,
+        out_dir=str(tmp_path / "plain"),
+        train_episodes=3,
+        test_episodes=1,
+        checkpoint_every=1,
+        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+    )
+    validated = dataclasses.replace(
+        spec, out_dir=str(tmp_path / "validated"), validate_every=2, validate_episodes=2
+    )
+    plain_result, result = run_cell(spec), run_cell(validated)
+    assert plain_result.status == result.status == "done", result.error
+    plain, folder = spec.folder, validated.folder
+    # Validation draws no random numbers: the same training episodes.
+    train_log = "train_episodes.csv"
+    assert (plain / train_log).read_text() == (folder / train_log).read_text()
+    rows = read_csv(folder / "validation.csv")
+    assert [r["episode"] for r in rows] == [2.0, 3.0]  # every 2 and at the end
+    best = max(rows, key=lambda r: (r["success_rate"], r["episode"]))
+    assert result.tested_episode == int(best["episode"])
+    assert (folder / "best_model.zip").exists()
+    # The final model's test is kept beside the tested (best) model's.
+    final = (folder / "test_episodes_final.csv").read_text()
+    assert final == (plain / "test_episodes.csv").read_text()
+    assert plain_result.tested_episode == 3
+
+
+def test_validation_settings__recorded_only_when_on():
+    from hierarchical_agents.benchmark.cell import CellSpec, cell_settings
+
+    spec = CellSpec("PAH-DNN", 0, "out", 3, 1, 1)
+    assert "validate_every" not in cell_settings(spec)
+    on = cell_settings(dataclasses.replace(spec, validate_every=5))
+    assert (on["validate_every"], on["validate_episodes"]) == (5, 10)
+    with pytest.raises(ValueError, match="validate_every"):
+        dataclasses.replace(spec, validate_every=-1)

@@ -6,7 +6,16 @@ A cell's folder holds everything it produced::
         checkpoint.zip, replay.pkl   resumable training state (while training)
         train_episodes.csv           one row per training episode
         model.zip                    the trained model
-        test_episodes.csv            one row per test episode
+        validation.csv               with validation on: one row per
+                                     validation (greedy episodes on seeds of
+                                     their own, every ``validate_every``
+                                     training episodes and at the end)
+        best_model.zip               with validation on: the model of the
+                                     best validation, the one tested
+        test_episodes.csv            one row per test episode (of the tested
+                                     model)
+        test_episodes_final.csv      with validation on: the final model's
+                                     test, for comparison
         median_trajectories.npz      every vehicle's (t, x, lane, v) in the
                                      median-reward test episode
         settings.json                written first: what the cell runs
@@ -14,6 +23,12 @@ A cell's folder holds everything it produced::
                                      package version and git commit
         result.json                  written last: the cell is finished
         error.txt                    the traceback, if the cell failed
+
+With validation on (``CellSpec.validate_every``), the tested model is the one
+that exited most CAVs on the validation episodes (ties go to the later, longer
+trained model): the model selection of SB3's ``EvalCallback``. Validation runs
+on its own env and seeds and draws no random numbers, so training is the same
+with and without it.
 
 The rule-based row (``profiles.RULE_BASED``) is not trained: its cell tests the
 scripted driver on the seed's test episodes and writes no model.
@@ -49,8 +64,17 @@ from hierarchical_agents.benchmark.storage import (
     write_json,
     write_text,
 )
+from hierarchical_agents.benchmark.validation import (
+    BEST_MODEL_FILE,
+    VALIDATION_FILE,
+    Validation,
+)
 from hierarchical_agents.callbacks import episode_ended
-from hierarchical_agents.evaluation import TEST_SEED_BASE, evaluate
+from hierarchical_agents.evaluation import (
+    TEST_SEED_BASE,
+    VALIDATION_SEED_BASE,
+    evaluate,
+)
 from hierarchical_agents.registry import (
     algorithm_env_config,
     load_algorithm,
@@ -73,6 +97,9 @@ class CellSpec:
         checkpoint_every: Checkpoint period [episodes].
         overrides: Constructor overrides for the algorithm.
         env_config: Extra env config (on top of what the algorithm needs).
+        validate_every: Validation period [episodes]; 0 turns validation off
+            (the final model is tested).
+        validate_episodes: Greedy episodes per validation.
     """
 
     algorithm: str
@@ -83,6 +110,16 @@ class CellSpec:
     checkpoint_every: int
     overrides: dict[str, Any] = field(default_factory=dict)
     env_config: dict[str, Any] = field(default_factory=dict)
+    validate_every: int = 0
+    validate_episodes: int = 10
+
+    def __post_init__(self) -> None:
+        if self.validate_every < 0 or self.validate_episodes < 1:
+            raise ValueError(
+                f"validate_every={self.validate_every}, validate_episodes="
+                f"{self.validate_episodes}: allowed validate_every >= 0 "
+                "(0: off) and validate_episodes >= 1"
+            )
 
     @property
     def folder(self) -> Path:
@@ -93,6 +130,11 @@ class CellSpec:
     def test_seed(self) -> int:
         """Seed of the first test episode (episode k adds k)."""
         return TEST_SEED_BASE + 1000 * self.seed
+
+    @property
+    def validation_seed(self) -> int:
+        """Seed of the first validation episode (episode k adds k)."""
+        return VALIDATION_SEED_BASE + 1000 * self.seed
 
 
 SETTINGS_FILE = "settings.json"
@@ -113,7 +155,9 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
     counts as a change of settings, and two spellings of one config match. The
     constructor overrides are recorded as given. The checkpoint period and the
     output folder are left out: they change where and how often a cell saves,
-    not what it learns.
+    not what it learns. The validation settings are recorded only when
+    validation is on (they decide which model is tested), so that folders run
+    without it keep matching.
     """
     settings = {
         "algorithm": spec.algorithm,
@@ -123,6 +167,9 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
         "overrides": spec.overrides,
         "env_config": asdict(make_config(cell_env_config(spec))),
     }
+    if spec.validate_every:
+        settings["validate_every"] = spec.validate_every
+        settings["validate_episodes"] = spec.validate_episodes
     return json.loads(json.dumps(settings, sort_keys=True))
 
 
@@ -201,6 +248,8 @@ class CellResult:
         train_episodes: Training episodes completed.
         train_steps: Env steps trained.
         resumed_from: Episodes already done when this run started.
+        tested_episode: Training episodes of the tested model (with
+            validation on, the best validation's; else the final model's).
         error: The traceback of a failure.
     """
 
@@ -212,6 +261,7 @@ class CellResult:
     train_episodes: int = 0
     train_steps: int = 0
     resumed_from: int = 0
+    tested_episode: int = 0
     error: str = ""
 
 
@@ -222,13 +272,22 @@ class EpisodeRecorder(BaseCallback):
         spec: The cell.
         rows: Training-episode rows so far (kept across resumes).
         elapsed: Training seconds spent in earlier runs.
+        validation: Validates every ``spec.validate_every`` episodes and at
+            the end; None with validation off.
     """
 
-    def __init__(self, spec: CellSpec, rows: list[dict[str, float]], elapsed: float):
+    def __init__(
+        self,
+        spec: CellSpec,
+        rows: list[dict[str, float]],
+        elapsed: float,
+        validation: Validation | None = None,
+    ):
         super().__init__()
         self.spec = spec
         self.rows = rows
         self.elapsed = elapsed
+        self.validation = validation
         self._start = time.perf_counter()
         self.progress = EpisodeProgress(
             f"{spec.algorithm} seed {spec.seed}", spec.train_episodes, len(rows)
@@ -242,10 +301,32 @@ class EpisodeRecorder(BaseCallback):
         row["steps"] = float(self.model.num_timesteps)
         self.rows.append(row)
         self.progress.episode_done(row.get("episode/success_rate", float("nan")))
-        done = self.model.num_episodes >= self.spec.train_episodes
-        if done or self.model.num_episodes % self.spec.checkpoint_every == 0:
+        episodes = self.model.num_episodes
+        done = episodes >= self.spec.train_episodes
+        if self.validation is not None and (
+            done or episodes % self.spec.validate_every == 0
+        ):
+            self.validate()
+        if done or episodes % self.spec.checkpoint_every == 0:
             self.checkpoint()
         return not done
+
+    def validate(self) -> None:
+        """Validate the model, save it if best, write ``validation.csv``."""
+        assert self.validation is not None
+        folder = self.spec.folder
+        row = self.validation(
+            self.model,
+            lambda: write_atomically(folder / BEST_MODEL_FILE, self.model.save),
+        )
+        write_csv(folder / VALIDATION_FILE, self.validation.rows)
+        print(
+            f"{self.spec.algorithm} seed {self.spec.seed}: validation at episode "
+            f"{row['episode']:.0f}: success {100 * row['success_rate']:.0f} % "
+            f"(best {100 * self.validation.best['success_rate']:.0f} % at episode "
+            f"{self.validation.best['episode']:.0f})",
+            flush=True,
+        )
 
     def seconds(self) -> float:
         """Training seconds including earlier runs [s]."""
@@ -347,7 +428,9 @@ def _train_and_test(spec: CellSpec) -> CellResult:
             )
             rows, elapsed = [], 0.0
         resumed_from = model.num_episodes
-        recorder = EpisodeRecorder(spec, rows, elapsed)
+        recorder = EpisodeRecorder(
+            spec, rows, elapsed, _validation(spec, model.num_episodes)
+        )
         remaining = spec.train_episodes - model.num_episodes
         if remaining > 0:
             steps_bound = remaining * env.cfg.n_steps  # episodes end by then
@@ -363,7 +446,11 @@ def _train_and_test(spec: CellSpec) -> CellResult:
         write_atomically(folder / "model.zip", model.save)
 
     start = time.perf_counter()
-    _test_and_write(spec, lambda env: model)
+    tested = model
+    if spec.validate_every:
+        _test_and_write(spec, lambda env: model, "test_episodes_final.csv")
+        tested = load_algorithm(str(folder / BEST_MODEL_FILE), env=env)
+    _test_and_write(spec, lambda env: tested)
     return CellResult(
         algorithm=spec.algorithm,
         seed=spec.seed,
@@ -373,6 +460,21 @@ def _train_and_test(spec: CellSpec) -> CellResult:
         train_episodes=model.num_episodes,
         train_steps=model.num_timesteps,
         resumed_from=resumed_from,
+        tested_episode=tested.num_episodes,
+    )
+
+
+def _validation(spec: CellSpec, episodes: int) -> Validation | None:
+    """The cell's validation, with the rows of earlier runs up to ``episodes``."""
+    if not spec.validate_every:
+        return None
+    path = spec.folder / VALIDATION_FILE
+    rows = read_csv(path) if path.exists() else []
+    return Validation(
+        make_env(spec),
+        spec.validate_episodes,
+        spec.validation_seed,
+        [r for r in rows if r["episode"] <= episodes],
     )
 
 
@@ -389,17 +491,25 @@ def _test_rule_based(spec: CellSpec) -> CellResult:
     )
 
 
-def _test_and_write(spec: CellSpec, policy_for: Callable[[Any], Any]) -> None:
-    """Test, then write ``test_episodes.csv`` and the median trajectories.
+def _test_and_write(
+    spec: CellSpec,
+    policy_for: Callable[[Any], Any],
+    file: str = "test_episodes.csv",
+) -> None:
+    """Test, then write the test episodes' rows and the median trajectories.
 
     Args:
         spec: The cell.
         policy_for: Builds the tested policy for the test env (a trained model
             ignores the env; the scripted driver reads its simulator).
+        file: Where the rows go; only ``test_episodes.csv``, the tested
+            model's, comes with median trajectories.
     """
     env = make_env(spec, record_trajectories=True)
     test_rows, trajectories = _test(policy_for(env), env, spec)
-    write_csv(spec.folder / "test_episodes.csv", test_rows)
+    write_csv(spec.folder / file, test_rows)
+    if file != "test_episodes.csv":
+        return
     median = _median_episode(test_rows)
     write_atomically(
         spec.folder / "median_trajectories.npz",

@@ -93,6 +93,19 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
         help="episodes between resumable checkpoints (default: the profile's)",
     )
     p.add_argument(
+        "--validate-every",
+        type=int,
+        help="validate greedily every N training episodes and test the best "
+        "validated model (SB3 EvalCallback's best_model); 0: test the final "
+        "model (default: the profile's)",
+    )
+    p.add_argument(
+        "--validate-episodes",
+        type=int,
+        help="greedy episodes per validation, on seeds of their own "
+        "(default: the profile's, 10)",
+    )
+    p.add_argument(
         "--backend",
         choices=BACKENDS,
         default="local",
@@ -146,6 +159,8 @@ def build_specs(
             "train_episodes": args.train_episodes,
             "test_episodes": args.test_episodes,
             "checkpoint_every": args.checkpoint_every,
+            "validate_every": args.validate_every,
+            "validate_episodes": args.validate_episodes,
         }.items()
         if v is not None
     }
@@ -170,6 +185,11 @@ def build_specs(
                     checkpoint_every=profile.checkpoint_every,
                     overrides=overrides,
                     env_config=env_config,
+                    # the rule-based row is not trained: nothing to select
+                    validate_every=0
+                    if algorithm == RULE_BASED
+                    else profile.validate_every,
+                    validate_episodes=profile.validate_episodes,
                 )
             )
     return specs, out

@@ -43,6 +43,9 @@ class Profile:
             decay steps) by ``train_episodes / 1000``, so that exploration
             takes the same share of a shorter run as of the paper's; off for
             the paper profile, which uses Table III as it is.
+        validate_every: Validate greedily every this many episodes and test
+            the best validated model instead of the final one; 0: off.
+        validate_episodes: Greedy episodes per validation.
     """
 
     name: str
@@ -52,6 +55,8 @@ class Profile:
     test_episodes: int = 10
     checkpoint_every: int = 10
     scale_exploration: bool = True
+    validate_every: int = 0
+    validate_episodes: int = 10
 
     def with_changes(self, **changes: Any) -> Profile:
         """A copy with some fields replaced (validated like the original)."""
@@ -65,10 +70,19 @@ class Profile:
             )
         if not self.algorithms or not self.seeds:
             raise ValueError("a profile needs at least one algorithm and one seed")
-        for name in ("train_episodes", "test_episodes", "checkpoint_every"):
+        for name in (
+            "train_episodes",
+            "test_episodes",
+            "checkpoint_every",
+            "validate_episodes",
+        ):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}={value!r}: allowed an integer >= 1")
+        if not isinstance(self.validate_every, int) or self.validate_every < 0:
+            raise ValueError(
+                f"validate_every={self.validate_every!r}: allowed an integer >= 0"
+            )
 
 
 PROFILES: dict[str, Profile] = {
