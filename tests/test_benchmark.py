@@ -251,6 +251,11 @@ def test_validation__tests_the_best_model_and_leaves_training_unchanged(tmp_path
     final = (folder / "test_episodes_final.csv").read_text()
     assert final == (plain / "test_episodes.csv").read_text()
     assert plain_result.tested_episode == 3
+    from hierarchical_agents.benchmark.report import write_report
+
+    files, _ = write_report([validated], Path(validated.out_dir))
+    outcomes = Path(files["outcomes_md"]).read_text()
+    assert f"| 2: {result.tested_episode} |" in outcomes  # the tested model named
 
 
 def test_validation_settings__recorded_only_when_on():

@@ -51,6 +51,17 @@ def test_outcome_rows__per_seed_means_and_shares():
     lines = to_csv([a, b]).splitlines()
     assert (
         lines[0]
-        == "algorithm,seed,success_rate,crash_rate,missed_exit_rate,timeout_rate"
+        == "algorithm,seed,success_rate,crash_rate,missed_exit_rate,timeout_rate,"
+        "tested_episode"
     )
     assert lines[1].startswith("A,0,0.8,0.2,0,") and len(lines) == 4
+    assert lines[1].endswith(",") and "tested model" not in markdown  # final models
+
+
+def test_outcome_rows__name_the_validation_selected_models():
+    tests = {"A": {0: [_episode(1.0, 0.0)], 1: [_episode(0.5, 0.5)]}}
+    (row,) = outcome_rows(tests, {"A": {1: 700}})
+    assert row["selected_per_seed"] == [None, 700]
+    markdown = to_markdown([row])
+    assert "tested model [episode]" in markdown and "| 1: 700 |" in markdown
+    assert to_csv([row]).splitlines()[2].endswith(",700")

@@ -41,21 +41,28 @@ def confidence_interval(values: Sequence[float], level: float = 0.95) -> float:
 
 def outcome_rows(
     tests: Mapping[str, Mapping[int, Sequence[Mapping[str, float]]]],
+    selected: Mapping[str, Mapping[int, int]] | None = None,
 ) -> list[dict]:
     """One row per algorithm: per-seed success, its mean and CI, outcome shares.
 
     Args:
         tests: ``{algorithm: {seed: test-episode rows}}``.
+        selected: ``{algorithm: {seed: training episodes of the tested
+            model}}`` for the cells that tested a validation-selected model
+            (the others tested their final model).
 
     Returns:
         Rows with ``algorithm``, ``seeds``, ``per_seed`` (each seed's
         :func:`seed_means`), ``success_per_seed``, ``success_mean``,
-        ``success_ci95`` and the mean of each outcome share over the seeds
-        (``crash_rate``, ...).
+        ``success_ci95``, the mean of each outcome share over the seeds
+        (``crash_rate``, ...) and ``selected_per_seed`` (the tested model's
+        episodes, None for a final model).
     """
+    selected = selected or {}
     rows = []
     for algorithm, by_seed in tests.items():
         seeds = sorted(by_seed)
+        chosen = selected.get(algorithm, {})
         means = [seed_means(by_seed[s]) for s in seeds]
         success = [m["success_rate"] for m in means]
         row: dict = {
@@ -65,6 +72,7 @@ def outcome_rows(
             "success_per_seed": success,
             "success_mean": float(np.mean(success)),
             "success_ci95": confidence_interval(success),
+            "selected_per_seed": [chosen.get(s) for s in seeds],
         }
         for key in OUTCOMES:
             row[key] = float(np.mean([m[key] for m in means]))
@@ -72,11 +80,30 @@ def outcome_rows(
     return rows
 
 
+def _selected(row: Mapping) -> str:
+    """``seed: episode`` of the validation-selected models, or ``final``."""
+    pairs = [
+        f"{s}: {e}"
+        for s, e in zip(row["seeds"], row["selected_per_seed"], strict=True)
+        if e is not None
+    ]
+    return ", ".join(pairs) if pairs else "final"
+
+
 def to_markdown(rows: Sequence[Mapping]) -> str:
-    """The outcome table as Markdown (shares in %)."""
+    """The outcome table as Markdown (shares in %).
+
+    When a cell tested a validation-selected model, a last column names the
+    training episodes of each seed's tested model.
+    """
+    with_selection = any(
+        e is not None for row in rows for e in row.get("selected_per_seed", [])
+    )
     head = ["Algorithm", "exit per seed", "exit mean ± 95 % CI"] + [
         HEADERS[k] for k in OUTCOMES[1:]
     ]
+    if with_selection:
+        head.append("tested model [episode]")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         per_seed = ", ".join(
@@ -89,16 +116,26 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
         cells = [row["algorithm"], per_seed, mean] + [
             f"{100 * row[k]:.1f} %" for k in OUTCOMES[1:]
         ]
+        if with_selection:
+            cells.append(_selected(row))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
 def to_csv(rows: Sequence[Mapping]) -> str:
-    """The outcome shares as CSV, one line per algorithm and seed."""
+    """The outcome shares as CSV, one line per algorithm and seed.
+
+    ``tested_episode`` is the training episodes of a validation-selected
+    tested model, empty for a final model.
+    """
     buffer = io.StringIO()
-    buffer.write(",".join(["algorithm", "seed", *OUTCOMES]) + "\n")
+    buffer.write(",".join(["algorithm", "seed", *OUTCOMES, "tested_episode"]) + "\n")
     for row in rows:
-        for seed, means in zip(row["seeds"], row["per_seed"], strict=True):
+        selected = row.get("selected_per_seed") or [None] * len(row["seeds"])
+        for seed, means, episode in zip(
+            row["seeds"], row["per_seed"], selected, strict=True
+        ):
             values = [f"{means[k]:.6g}" for k in OUTCOMES]
+            values.append("" if episode is None else str(episode))
             buffer.write(",".join([row["algorithm"], str(seed), *values]) + "\n")
     return buffer.getvalue()

@@ -9,7 +9,7 @@ import numpy as np
 
 from hierarchical_agents.benchmark import figures, outcomes, table
 from hierarchical_agents.benchmark.cell import CellSpec, read_csv
-from hierarchical_agents.benchmark.storage import write_text
+from hierarchical_agents.benchmark.storage import read_json, write_text
 from mixed_autonomy_env.config import make_config
 
 
@@ -29,6 +29,7 @@ def write_report(
     by_seed: dict[str, dict[int, list[dict[str, float]]]] = {}
     logs: dict[str, list[list[dict[str, float]]]] = {}
     trajectories: dict[str, dict[str, np.ndarray]] = {}
+    selected: dict[str, dict[int, int]] = {}
     env_config: dict = {}
     for spec in specs:
         folder = spec.folder
@@ -38,6 +39,11 @@ def write_report(
         by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(
             folder / "test_episodes.csv"
         )
+        if spec.validate_every:
+            result = read_json(folder / "result.json")
+            selected.setdefault(spec.algorithm, {})[spec.seed] = int(
+                result["tested_episode"]
+            )
         logs.setdefault(spec.algorithm, []).append(
             read_csv(folder / "train_episodes.csv")
         )
@@ -63,7 +69,7 @@ def write_report(
         table.improvements_to_csv(table.improvement_rows(rows)),
     )
     write_text(files["table_md"], table.to_markdown(rows))
-    outcome_rows = outcomes.outcome_rows(by_seed)
+    outcome_rows = outcomes.outcome_rows(by_seed, selected)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
     write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows))
     not_drawn = []
