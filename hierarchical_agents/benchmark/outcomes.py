@@ -81,13 +81,16 @@ def outcome_rows(
 
 
 def _selected(row: Mapping) -> str:
-    """``seed: episode`` of the validation-selected models, or ``final``."""
+    """``seed: episode`` of the validation-selected models, or ``–``.
+
+    ``–``: no selection (final models, or the rule-based row: not trained).
+    """
     pairs = [
         f"{s}: {e}"
         for s, e in zip(row["seeds"], row["selected_per_seed"], strict=True)
         if e is not None
     ]
-    return ", ".join(pairs) if pairs else "final"
+    return ", ".join(pairs) if pairs else "–"
 
 
 def to_markdown(rows: Sequence[Mapping]) -> str:
