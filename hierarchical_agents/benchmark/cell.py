@@ -138,7 +138,10 @@ class CellSpec:
 
 
 SETTINGS_FILE = "settings.json"
-REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", "test_episodes.csv")
+TEST_FILE = "test_episodes.csv"
+FINAL_TEST_FILE = "test_episodes_final.csv"
+"""With validation on: the final model's test, beside the tested model's."""
+REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", TEST_FILE)
 """What a rerun would reuse from a cell folder (so settings must match)."""
 
 
@@ -448,7 +451,9 @@ def _train_and_test(spec: CellSpec) -> CellResult:
     start = time.perf_counter()
     tested = model
     if spec.validate_every:
-        _test_and_write(spec, lambda env: model, "test_episodes_final.csv")
+        _test_and_write(
+            spec, lambda env: model, FINAL_TEST_FILE, median_trajectories=False
+        )
         tested = load_algorithm(str(folder / BEST_MODEL_FILE), env=env)
     _test_and_write(spec, lambda env: tested)
     return CellResult(
@@ -494,7 +499,8 @@ def _test_rule_based(spec: CellSpec) -> CellResult:
 def _test_and_write(
     spec: CellSpec,
     policy_for: Callable[[Any], Any],
-    file: str = "test_episodes.csv",
+    file: str = TEST_FILE,
+    median_trajectories: bool = True,
 ) -> None:
     """Test, then write the test episodes' rows and the median trajectories.
 
@@ -502,13 +508,15 @@ def _test_and_write(
         spec: The cell.
         policy_for: Builds the tested policy for the test env (a trained model
             ignores the env; the scripted driver reads its simulator).
-        file: Where the rows go; only ``test_episodes.csv``, the tested
-            model's, comes with median trajectories.
+        file: Where the rows go, in the cell's folder.
+        median_trajectories: Record the episodes and write the median one's
+            trajectories (the tested model's test; the final model's test
+            beside it needs none).
     """
-    env = make_env(spec, record_trajectories=True)
+    env = make_env(spec, record_trajectories=median_trajectories)
     test_rows, trajectories = _test(policy_for(env), env, spec)
     write_csv(spec.folder / file, test_rows)
-    if file != "test_episodes.csv":
+    if not median_trajectories:
         return
     median = _median_episode(test_rows)
     write_atomically(
@@ -520,12 +528,18 @@ def _test_and_write(
 def _test(
     model: Any, env: MixedAutonomyRampEnv, spec: CellSpec
 ) -> tuple[list[dict[str, float]], list[dict]]:
-    """Greedy test episodes on seeds disjoint from training; keep trajectories."""
+    """Greedy test episodes on seeds disjoint from training.
+
+    Returns:
+        One row per episode, and each episode's trajectories when ``env``
+        records them (else none).
+    """
     rows, trajectories = [], []
     for k in range(spec.test_episodes):
         (row,) = evaluate(model, env, n_episodes=1, seed=spec.test_seed + k)
         rows.append({"episode": float(k), "seed": float(spec.test_seed + k), **row})
-        trajectories.append(env.trajectories())
+        if env.cfg.record_trajectories:
+            trajectories.append(env.trajectories())
     return rows, trajectories
 
 

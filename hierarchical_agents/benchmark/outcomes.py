@@ -100,7 +100,7 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
     training episodes of each seed's tested model.
     """
     with_selection = any(
-        e is not None for row in rows for e in row.get("selected_per_seed", [])
+        e is not None for row in rows for e in row["selected_per_seed"]
     )
     head = ["Algorithm", "exit per seed", "exit mean ± 95 % CI"] + [
         HEADERS[k] for k in OUTCOMES[1:]
@@ -134,9 +134,8 @@ def to_csv(rows: Sequence[Mapping]) -> str:
     buffer = io.StringIO()
     buffer.write(",".join(["algorithm", "seed", *OUTCOMES, "tested_episode"]) + "\n")
     for row in rows:
-        selected = row.get("selected_per_seed") or [None] * len(row["seeds"])
         for seed, means, episode in zip(
-            row["seeds"], row["per_seed"], selected, strict=True
+            row["seeds"], row["per_seed"], row["selected_per_seed"], strict=True
         ):
             values = [f"{means[k]:.6g}" for k in OUTCOMES]
             values.append("" if episode is None else str(episode))

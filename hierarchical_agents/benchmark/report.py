@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hierarchical_agents.benchmark import figures, outcomes, table
-from hierarchical_agents.benchmark.cell import CellSpec, read_csv
+from hierarchical_agents.benchmark.cell import TEST_FILE, CellSpec, read_csv
 from hierarchical_agents.benchmark.storage import read_json, write_text
 from mixed_autonomy_env.config import make_config
 
@@ -36,9 +36,7 @@ def write_report(
         if not (folder / "result.json").exists():
             continue
         env_config = spec.env_config
-        by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(
-            folder / "test_episodes.csv"
-        )
+        by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(folder / TEST_FILE)
         if spec.validate_every:
             result = read_json(folder / "result.json")
             selected.setdefault(spec.algorithm, {})[spec.seed] = int(

@@ -17,14 +17,12 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
+from hierarchical_agents.benchmark.outcomes import seed_means
 from hierarchical_agents.evaluation import evaluate
 
 VALIDATION_FILE = "validation.csv"
 BEST_MODEL_FILE = "best_model.zip"
-VALIDATION_COLUMNS = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
-"""Per-validation means recorded beside the episode and step counts."""
 
 
 class Validation:
@@ -62,14 +60,15 @@ class Validation:
         """Validate ``model``; call ``save_best`` when it is the best so far.
 
         Returns:
-            The new row: ``episode``, ``steps`` and the means of
-            :data:`VALIDATION_COLUMNS` over the episodes.
+            The new row: ``episode``, ``steps`` and the mean outcome shares
+            over the episodes (:func:`~hierarchical_agents.benchmark.outcomes.
+            seed_means`).
         """
         results = evaluate(model, self.env, n_episodes=self.n_episodes, seed=self.seed)
         row = {
             "episode": float(model.num_episodes),
             "steps": float(model.num_timesteps),
-            **{k: float(np.mean([r[k] for r in results])) for k in VALIDATION_COLUMNS},
+            **seed_means(results),
         }
         self.rows = [r for r in self.rows if r["episode"] != row["episode"]]
         self.rows.append(row)
