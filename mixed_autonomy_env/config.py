@@ -187,6 +187,13 @@ class RampConfig:
         cav_spawn_window: CAVs 1.. appear uniformly within this time [s];
             CAV 0 appears at t = 0.
         lane_change_duration: Time a lane change takes [s].
+        cav_safe_braking: ``None`` (the paper): a CAV lane command starts a
+            change whenever the road allows it. A number b: it starts only if
+            no vehicle in the target lane is within reach, i.e. toward the new
+            leader and from the new follower the gap left after one step at
+            the current closing speed is positive and braking of at most b
+            [m/s^2] cancels that closing speed within it; a refused command is
+            reported as ``lane_command_ignored``.
         dt: Simulation (F-dimension) time step [s].
         lane_decision_interval: Δ, steps between lane decisions of a CAV.
         episode_seconds: Time limit of an episode [s].
@@ -217,6 +224,7 @@ class RampConfig:
     cav_accel_max: float = 3.0
     cav_spawn_window: float = 50.0
     lane_change_duration: float = 2.5
+    cav_safe_braking: float | None = None
     dt: float = 0.1
     lane_decision_interval: int = 5
     episode_seconds: float = 150.0
@@ -252,6 +260,8 @@ class RampConfig:
         _check_float(
             self, "lane_change_duration", self.dt, 10.0, note="between dt and 10"
         )
+        if self.cav_safe_braking is not None:
+            _check_float(self, "cav_safe_braking", 0.0, 20.0, strict=True)
         _check_int(self, "lane_decision_interval", 1, None)
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")

@@ -227,6 +227,41 @@ def test_lane_command_off_the_road__is_ignored_and_reported(x, lane, command):
     assert not sim.state.changing[0]
 
 
+GUARDED = RampConfig(hv_flows=(0.0, 0.0, 0.0), n_cavs=1, cav_safe_braking=4.0)
+
+
+@pytest.mark.parametrize(
+    ("hv_x", "hv_speed", "guarded_starts"),
+    [
+        (100.0, 15.0, False),  # right beside the CAV: an overlap
+        (104.0, 15.0, False),  # centres 4 m apart: the bodies overlap by 1 m
+        (107.0, 15.0, True),  # 2 m ahead at the CAV's speed: nothing closes
+        (110.0, 5.0, False),  # 5 m ahead, 10 m/s slower: 10 m/s^2 to stop
+        (88.0, 25.0, False),  # 7 m behind, 10 m/s faster: 8.3 m/s^2 to stop
+        (60.0, 25.0, True),  # 35 m behind, 10 m/s faster: 1.5 m/s^2
+        (160.0, 5.0, True),  # 55 m ahead, 10 m/s slower: 0.9 m/s^2
+    ],
+)
+def test_cav_safe_braking__starts_only_changes_into_a_safe_gap(
+    hv_x, hv_speed, guarded_starts
+):
+    for cfg, expected in ((EMPTY, True), (GUARDED, guarded_starts)):
+        sim = RampSimulator(cfg)
+        sim.reset(0)
+        sim.state.x[0] = 100.0
+        sim.add_vehicle(SLOW_LANE, hv_x, hv_speed, hv_speed)
+        report = sim.step(np.zeros(1), np.array([-1]))  # merge into lane 0
+        assert report.lane_change_started[0] == expected
+        assert report.lane_command_ignored[0] == (not expected)
+        assert sim.state.changing[0] == expected
+
+
+@pytest.mark.parametrize("value", [0.0, -2.0, float("nan"), "2"])
+def test_cav_safe_braking__bad_value__raises(value):
+    with pytest.raises(ValueError, match="cav_safe_braking"):
+        RampConfig(cav_safe_braking=value)
+
+
 def test_energy__follows_the_power_model():
     sim = RampSimulator(EMPTY)
     sim.reset(0)

@@ -349,9 +349,46 @@ class RampSimulator:
         onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
         merge_in = (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | in_diverge)
         ok = wants & ~s.changing[:m] & (main_to_main | onto_exit | merge_in)
+        if cfg.cav_safe_braking is not None and ok.any():
+            ok &= self._gap_is_safe(target, cfg.cav_safe_braking)
         idx = np.flatnonzero(ok)
         self._begin_change(idx, target[idx])
         return wants & ~ok, ok
+
+    def _gap_is_safe(self, target: np.ndarray, safe_braking: float) -> np.ndarray:
+        """Whether each CAV slot can move into ``target`` without a collision.
+
+        A kinematic test on the current state (``self.occupancy``): toward the
+        new leader and from the new follower, the bumper-to-bumper gap left
+        after one step at the current closing speed must be positive, and
+        braking of at most ``safe_braking`` must cancel that closing speed
+        within it. Each CAV is tested on its own: two CAVs that start into
+        the same lane at the same step do not see each other's change.
+
+        Args:
+            target: Target lane per CAV slot, shape [M].
+            safe_braking: Strongest braking a change may demand [m/s^2], > 0.
+
+        Returns:
+            [M] bool, True where the change is safe.
+        """
+        s, m, cfg = self.state, self.n_cavs, self.cfg
+        ego = np.arange(m)
+        front, rear = self.occupancy.neighbours(s.x[:m], target, exclude=ego)
+        safe = np.ones(m, dtype=bool)
+        for other, ahead in ((front, True), (rear, False)):
+            has = other >= 0
+            j = np.maximum(other, 0)
+            gap = np.where(ahead, s.x[j] - s.x[:m], s.x[:m] - s.x[j])
+            gap = gap - cfg.vehicle_length
+            closing = np.where(
+                ahead, s.speed[:m] - s.speed[j], s.speed[j] - s.speed[:m]
+            )
+            closing = np.maximum(closing, 0.0)
+            left = gap - closing * cfg.dt
+            needed = closing**2 / (2.0 * np.maximum(left, 1e-9))
+            safe &= ~has | ((left > 0.0) & (needed <= safe_braking))
+        return safe
 
     def _begin_change(self, idx: np.ndarray, target: np.ndarray) -> None:
         s = self.state
