@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -20,12 +22,43 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+PARENT_POLL_SECONDS = 1.0
+"""How often a pool worker checks that the process that started it is alive."""
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """Pool initializer: end this worker soon after its parent is gone.
+
+    A killed benchmark (``kill``, an ended session) must not leave its cells
+    training unseen: ``ProcessPoolExecutor`` workers outlive a parent that dies
+    without shutting the pool down. Cells resume from their last checkpoint.
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def cell_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` fresh ``spawn`` processes that die with this one."""
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    )
+
+
 def run_local(
     specs: Sequence[CellSpec], workers: int | None = None
 ) -> Iterator[CellResult]:
     """Run cells in a process pool sized to the cores; yield results as they end.
 
-    Cells run in fresh ``spawn`` processes (torch and forked threads do not mix).
+    Cells run in fresh ``spawn`` processes (torch and forked threads do not mix)
+    that end when this process ends, however it ends (:func:`cell_pool`).
     With one worker they run in this process, one after the other.
     """
     workers = min(workers or default_workers(), len(specs))
@@ -33,8 +66,7 @@ def run_local(
         for spec in specs:
             yield run_cell(spec)
         return
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with cell_pool(workers) as pool:
         futures = [pool.submit(run_cell, spec) for spec in specs]
         for future in as_completed(futures):
             yield future.result()
