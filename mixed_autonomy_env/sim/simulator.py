@@ -350,12 +350,12 @@ class RampSimulator:
         merge_in = (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | in_diverge)
         ok = wants & ~s.changing[:m] & (main_to_main | onto_exit | merge_in)
         if cfg.cav_safe_braking is not None and ok.any():
-            ok &= self._gap_is_safe(target, cfg.cav_safe_braking)
+            ok &= self._collision_free(target, cfg.cav_safe_braking)
         idx = np.flatnonzero(ok)
         self._begin_change(idx, target[idx])
         return wants & ~ok, ok
 
-    def _gap_is_safe(self, target: np.ndarray, safe_braking: float) -> np.ndarray:
+    def _collision_free(self, target: np.ndarray, safe_braking: float) -> np.ndarray:
         """Whether each CAV slot can move into ``target`` without a collision.
 
         A kinematic test on the current state (``self.occupancy``): toward the
@@ -376,18 +376,13 @@ class RampSimulator:
         ego = np.arange(m)
         front, rear = self.occupancy.neighbours(s.x[:m], target, exclude=ego)
         safe = np.ones(m, dtype=bool)
-        for other, ahead in ((front, True), (rear, False)):
-            has = other >= 0
+        for other, sign in ((front, 1.0), (rear, -1.0)):  # +: the other is ahead
             j = np.maximum(other, 0)
-            gap = np.where(ahead, s.x[j] - s.x[:m], s.x[:m] - s.x[j])
-            gap = gap - cfg.vehicle_length
-            closing = np.where(
-                ahead, s.speed[:m] - s.speed[j], s.speed[j] - s.speed[:m]
-            )
-            closing = np.maximum(closing, 0.0)
+            gap = sign * (s.x[j] - s.x[:m]) - cfg.vehicle_length
+            closing = np.maximum(sign * (s.speed[:m] - s.speed[j]), 0.0)
             left = gap - closing * cfg.dt
             needed = closing**2 / (2.0 * np.maximum(left, 1e-9))
-            safe &= ~has | ((left > 0.0) & (needed <= safe_braking))
+            safe &= (other < 0) | ((left > 0.0) & (needed <= safe_braking))
         return safe
 
     def _begin_change(self, idx: np.ndarray, target: np.ndarray) -> None:
