@@ -112,7 +112,6 @@ class Stopwatch:
 
     def wrap(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         """``fn``, timed into :attr:`seconds`."""
-        """``fn``, timed into :attr:`seconds`."""
 
         def timed(*args: Any, **kwargs: Any) -> Any:
             start = time.perf_counter()

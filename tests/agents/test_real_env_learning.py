@@ -1,5 +1,7 @@
 """The PAH learners on the real env: one CAV on an empty, short road.
 
+The default traffic's learning tests are in ``test_default_traffic_learning.py``.
+
 The tiny problems: one CAV, no HVs. ``TINY_ROAD`` (200 m, acceleration lane
 10–70 m, deceleration lane 110–180 m) holds the bookkeeping check of a scripted
 episode. ``TINY_EXIT`` (300 m, acceleration lane 10–110 m, deceleration lane
@@ -16,7 +18,6 @@ greedy episode tells what a policy does.
   the lane commands are scripted (merge, then exit).
 - D3QN learns to merge and keep its speed (its lane part is read on 1 step
   in 5, so the exit is not asked).
-- In the slow run, PAH-MLGAT learns to exit in the default traffic.
 
 Each learning test fails with a broken update: checked by hand with the reward
 sign flipped in the DQN TD target (EG-GDDQN, D3QN) and with the actor loss's
@@ -154,39 +155,6 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
     assert buf.next_index[rows[:-1], 0].tolist() == rows[1:].tolist()
     # The first decisions merge (action 0) and one later one takes the exit.
     assert buf.actions[rows[0], 0] == 0 and 2 in buf.actions[rows, 0]
-
-
-@pytest.mark.slow
-def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
-    # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
-    # default scenario (route features on), exploration scaled to that budget,
-    # then its 10 greedy test episodes (50 CAV trips). Seeds 0, 1, 2 of the
-    # quick profile exit 82 %, 82 % and 92 % (docs/agents.md); the test asks
-    # ≥ 60 %, the paper-faithful state without route features gave 42 % on this
-    # seed. Untrained, no CAV exits. About 10 min on one core.
-    from hierarchical_agents.benchmark.cell import CellSpec
-    from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
-    from mixed_autonomy_env import MixedAutonomyRampEnv
-
-    name, seed, episodes = "PAH-MLGAT", 1, 100
-    env = MixedAutonomyRampEnv(config=ha.algorithm_env_config(name))
-    profile = PROFILES["quick"]
-    model = ha.make_algorithm(
-        name, env, seed=seed, **exploration_overrides(name, profile)
-    )
-    test_seed = CellSpec(name, seed, "", episodes, 10, 10).test_seed
-
-    def success(n: int) -> float:
-        results = ha.evaluate(model, env, n_episodes=n, seed=test_seed)
-        return float(np.mean([r["success_rate"] for r in results]))
-
-    assert success(2) == 0.0
-    model.learn(
-        episodes * env.cfg.n_steps,
-        callback=lambda *_: model.num_episodes < episodes,
-        progress_bar=False,
-    )
-    assert success(10) >= 0.6
 
 
 def lane_learner(name: str, seed: int) -> tuple[Any, Any]:

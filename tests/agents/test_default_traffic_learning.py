@@ -1,0 +1,120 @@
+"""The PAH learners in the default traffic: 5 CAVs among the HV flows.
+
+- Default run: PAH-DNN's lane learner (EG-GDDQN) learns the lane commands in
+  20 episodes while the accelerations come from the rule-based driver
+  (``ScriptedDriver``'s IDM), so the L update alone is tested, at a budget CI
+  affords (about 1 min on one core).
+- Slow run: the whole PAH-MLGAT learner, the benchmark's quick cell.
+
+The lane test fails with the double-DQN target's sign flipped (measured, the
+figures are in the test).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+import hierarchical_agents as ha
+from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env.scripted import ScriptedDriver
+
+torch.set_num_threads(1)
+
+
+def default_env(name: str) -> MixedAutonomyRampEnv:
+    """The default scenario in the graph mode ``name`` needs."""
+    return MixedAutonomyRampEnv(config=ha.algorithm_env_config(name))
+
+
+def drive_with_rule_based_accel(model: Any, env: MixedAutonomyRampEnv) -> None:
+    """Give F's ``act`` the rule-based driver's accelerations on ``env``.
+
+    F acts in normalised units; the driver's accelerations [m/s²] go back
+    through the inverse of ``accel_from_normalised``.
+    """
+    driver = ScriptedDriver("slow_lane")
+
+    def act(obs: Any, sigma: float, rng: np.random.Generator) -> np.ndarray:
+        accel, _ = driver.act(env.simulator)
+        u = np.where(accel < 0.0, -accel / model.a_dec, accel / model.a_acc)
+        return np.clip(u, -1.0, 1.0).astype(np.float32)
+
+    model.follow_agent.act = act
+
+
+def greedy_rates(model: Any, env: MixedAutonomyRampEnv, n: int) -> dict[str, float]:
+    """Exit and crash shares of ``n`` greedy test episodes (F rule-based)."""
+    drive_with_rule_based_accel(model, env)
+    results = ha.evaluate(model, env, n_episodes=n, seed=1_000_000)
+    return {
+        key: float(np.mean([r[key] for r in results]))
+        for key in ("success_rate", "crash_rate")
+    }
+
+
+def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
+    # 20 episodes (30 000 env steps, 6000 L steps) with Table III's update
+    # schedule, lr 1e-3, γ 0.95 per decision, ε 0.6 → 0.02 over 3000 L steps,
+    # learning from L step 300; then 5 greedy test episodes (25 CAV trips).
+    # Untrained, every CAV crashes at the acceleration lane's end (seeds 0, 1,
+    # 2, 4; seed 3 merges and misses the exit). Trained, seeds 0–4 exit 44,
+    # 100, 64, 16, 64 % and crash 56, 0, 0, 12, 0 %. With the double-DQN
+    # target's sign flipped seed 2 exits 0 % and crashes 88 %. The test runs
+    # seed 2 (the median exit share) against bounds all five seeds meet.
+    name = "PAH-DNN"
+    env, test_env = default_env(name), default_env(name)
+    lane = {
+        "learning_rate": 1e-3,
+        "gamma": 0.95,
+        "exploration_steps": 3000,
+        "learning_starts": 300,
+    }
+    model = ha.make_algorithm(
+        name, env, seed=2, lane=lane, follow={"learning_starts": 10**9}
+    )
+    assert greedy_rates(model, test_env, 1)["crash_rate"] == 1.0
+    drive_with_rule_based_accel(model, env)
+    episodes = 20
+    model.learn(
+        episodes * env.cfg.n_steps,
+        callback=lambda *_: model.num_episodes < episodes,
+        progress_bar=False,
+    )
+    after = greedy_rates(model, test_env, 5)
+    assert after["success_rate"] >= 0.15 and after["crash_rate"] <= 0.6, after
+
+
+@pytest.mark.slow
+def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
+    # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
+    # default scenario (route features on), exploration scaled to that budget,
+    # then its 10 greedy test episodes (50 CAV trips). Seeds 0, 1, 2 of the
+    # quick profile exit 82 %, 82 % and 92 % (docs/agents.md); the test asks
+    # ≥ 60 %, the paper-faithful state without route features gave 42 % on this
+    # seed. Untrained, no CAV exits. About 10 min on one core.
+    from hierarchical_agents.benchmark.cell import CellSpec
+    from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
+
+    name, seed, episodes = "PAH-MLGAT", 1, 100
+    env = default_env(name)
+    profile = PROFILES["quick"]
+    model = ha.make_algorithm(
+        name, env, seed=seed, **exploration_overrides(name, profile)
+    )
+    test_seed = CellSpec(name, seed, "", episodes, 10, 10).test_seed
+
+    def success(n: int) -> float:
+        results = ha.evaluate(model, env, n_episodes=n, seed=test_seed)
+        return float(np.mean([r["success_rate"] for r in results]))
+
+    assert success(2) == 0.0
+    model.learn(
+        episodes * env.cfg.n_steps,
+        callback=lambda *_: model.num_episodes < episodes,
+        progress_bar=False,
+    )
+    assert success(10) >= 0.6
