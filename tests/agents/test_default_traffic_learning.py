@@ -63,8 +63,9 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
     # Untrained, every CAV crashes at the acceleration lane's end (seeds 0, 1,
     # 2, 4; seed 3 merges and misses the exit). Trained, seeds 0–4 exit 44,
     # 100, 64, 16, 64 % and crash 56, 0, 0, 12, 0 %. With the double-DQN
-    # target's sign flipped seed 2 exits 0 % and crashes 88 %. The test runs
-    # seed 2 (the median exit share) against bounds all five seeds meet.
+    # target's sign flipped seeds 0, 1, 2 exit 0, 4, 0 % and crash 100, 88,
+    # 88 %. The test runs seed 2 (the median exit share) against bounds all
+    # five seeds meet.
     name = "PAH-DNN"
     env, test_env = default_env(name), default_env(name)
     lane = {
