@@ -19,6 +19,7 @@ import pytest
 import torch
 
 import hierarchical_agents as ha
+from hierarchical_agents.evaluation import TEST_SEED_BASE
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import ScriptedDriver
 
@@ -49,11 +50,20 @@ def drive_with_rule_based_accel(model: Any, env: MixedAutonomyRampEnv) -> None:
 def greedy_rates(model: Any, env: MixedAutonomyRampEnv, n: int) -> dict[str, float]:
     """Exit and crash shares of ``n`` greedy test episodes (F rule-based)."""
     drive_with_rule_based_accel(model, env)
-    results = ha.evaluate(model, env, n_episodes=n, seed=1_000_000)
+    results = ha.evaluate(model, env, n_episodes=n, seed=TEST_SEED_BASE)
     return {
         key: float(np.mean([r[key] for r in results]))
         for key in ("success_rate", "crash_rate")
     }
+
+
+def train_episodes(model: Any, env: MixedAutonomyRampEnv, episodes: int) -> None:
+    """``learn`` until ``episodes`` training episodes have ended."""
+    model.learn(
+        episodes * env.cfg.n_steps,
+        callback=lambda *_: model.num_episodes < episodes,
+        progress_bar=False,
+    )
 
 
 def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
@@ -79,12 +89,7 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
     )
     assert greedy_rates(model, test_env, 1)["crash_rate"] == 1.0
     drive_with_rule_based_accel(model, env)
-    episodes = 20
-    model.learn(
-        episodes * env.cfg.n_steps,
-        callback=lambda *_: model.num_episodes < episodes,
-        progress_bar=False,
-    )
+    train_episodes(model, env, 20)
     after = greedy_rates(model, test_env, 5)
     assert after["success_rate"] >= 0.15 and after["crash_rate"] <= 0.6, after
 
@@ -113,9 +118,5 @@ def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
         return float(np.mean([r["success_rate"] for r in results]))
 
     assert success(2) == 0.0
-    model.learn(
-        episodes * env.cfg.n_steps,
-        callback=lambda *_: model.num_episodes < episodes,
-        progress_bar=False,
-    )
+    train_episodes(model, env, episodes)
     assert success(10) >= 0.6
