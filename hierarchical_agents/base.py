@@ -90,7 +90,7 @@ class CAVAlgorithm(ABC):
             lane_decision_interval or env_lane_decision_interval(env)
         )
         self.seed = seed
-        self.device = get_device(device)
+        self.device = resolve_device(device)
         self.verbose = verbose
         self.tensorboard_log = tensorboard_log
         self._params: dict[str, Any] = {
@@ -419,7 +419,8 @@ class CAVAlgorithm(ABC):
         Args:
             path: the zip written by ``save`` (``.zip`` may be left out).
             env: env to continue training or evaluating on (spaces must match).
-            device: torch device.
+            device: torch device of the loaded networks, whichever device
+                saved them (a model trained on CUDA loads on a CPU-only machine).
             **kwargs: constructor parameters to override (e.g. ``verbose``).
 
         Raises:
@@ -430,6 +431,7 @@ class CAVAlgorithm(ABC):
             path = path.with_suffix(".zip")
         with zipfile.ZipFile(path) as archive:
             data = _torch_load(archive.read("data.pt"))
+            # Tensors come to the CPU; load_state_dict copies them to the device.
             state = _torch_load(archive.read("policy.pth"))
         if data["class"] != cls.__name__:
             raise ValueError(f"{path} holds a {data['class']}, not a {cls.__name__}")
@@ -463,11 +465,16 @@ class CAVAlgorithm(ABC):
         """Restore buffers written by ``save_replay_buffer``.
 
         Reads the gzip files of this version and the plain pickles of 0.2.
+        The buffers sample onto this model's device, whichever device the
+        model that saved them had.
         """
         with open(path, "rb") as f:
             compressed = f.read(2) == b"\x1f\x8b"  # gzip's magic number
         with (gzip.open if compressed else open)(path, "rb") as f:
-            self._set_replay_buffers(pickle.load(f))
+            buffers = pickle.load(f)
+        for buffer in buffers.values():
+            buffer.device = self.device
+        self._set_replay_buffers(buffers)
 
 
 def saved_class_name(path: str | Path) -> str:
@@ -478,7 +485,27 @@ def saved_class_name(path: str | Path) -> str:
 
 def _torch_load(raw: bytes) -> Any:
     # Our own archive: it holds gymnasium spaces and tuples, not only tensors.
-    return torch.load(io.BytesIO(raw), weights_only=False)
+    return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=False)
+
+
+def resolve_device(device: torch.device | str) -> torch.device:
+    """The torch device ``device`` names; ``"auto"`` is CUDA when present.
+
+    Unlike SB3's ``get_device``, an explicit CUDA device on a machine without
+    one is an error, not a silent fallback to the CPU.
+
+    Raises:
+        ValueError: if ``device`` names CUDA and no CUDA device is available.
+    """
+    if device == "auto":
+        return get_device("auto")
+    resolved = torch.device(device)
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            f"device={str(device)!r}, but torch sees no CUDA device here; "
+            "use 'cpu', or 'auto' to take CUDA only when present"
+        )
+    return resolved
 
 
 def cav_mask(obs: Mapping[str, np.ndarray]) -> np.ndarray:

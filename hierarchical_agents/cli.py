@@ -14,7 +14,7 @@ import numpy as np
 from stable_baselines3.common.logger import configure
 
 from hierarchical_agents.adapter import lane_command_column, make_env
-from hierarchical_agents.base import saved_class_name
+from hierarchical_agents.base import resolve_device, saved_class_name
 from hierarchical_agents.callbacks import (
     EpisodeCheckpointCallback,
     ProgressBarCallback,
@@ -62,7 +62,7 @@ def _train(args: argparse.Namespace) -> None:
     out.mkdir(parents=True, exist_ok=True)
     env = make_env(env_config(algorithm_env_config(args.algo), args.env))
     if args.resume:
-        model = load_algorithm(args.resume, env=env)
+        model = load_algorithm(args.resume, env=env, device=args.device)
         expected = ALGORITHMS[args.algo].algorithm_class.__name__
         if saved_class_name(args.resume) != expected:
             raise SystemExit(f"{args.resume} was not trained with {args.algo}")
@@ -70,7 +70,7 @@ def _train(args: argparse.Namespace) -> None:
         if buffer.exists():
             model.load_replay_buffer(buffer)
     else:
-        model = make_algorithm(args.algo, env, seed=args.seed)
+        model = make_algorithm(args.algo, env, seed=args.seed, device=args.device)
     model.set_logger(configure(str(out), ["stdout", "csv", "tensorboard"]))
     callbacks = [
         EpisodeCheckpointCallback(
@@ -126,7 +126,7 @@ def _evaluate(args: argparse.Namespace) -> None:
     if args.render and args.video:
         raise SystemExit("--render and --video exclude each other: pick one")
     video = check_video_path(args.video) if args.video else None
-    model = load_algorithm(args.model)
+    model = load_algorithm(args.model, device=args.device)
     # Multilevel F nodes carry a_L, basic ones do not (docs/environment.md).
     column = lane_command_column(model.observation_space)
     graph = "multilevel" if column is not None else "basic"
@@ -157,6 +157,15 @@ def _evaluate(args: argparse.Namespace) -> None:
     if video is not None:
         frames = env.save_gif(video, fps=1.0 / env.unwrapped.cfg.dt)
         print(f"video: {video} ({frames} frames)")
+
+
+def _add_device_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--device",
+        default="cpu",
+        help="torch device of the networks: cpu, cuda, cuda:N or auto (CUDA "
+        "when present); a model saved on one device loads on any other",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -211,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="env config override (repeatable), e.g. route_features=True; "
         "evaluate the model with the same",
     )
+    _add_device_option(train)
     train.set_defaults(func=_train)
 
     ev = sub.add_parser(
@@ -245,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH.gif",
         help="record the episodes into an animated GIF (works headless)",
     )
+    _add_device_option(ev)
     ev.set_defaults(func=_evaluate)
 
     bench = sub.add_parser(
@@ -266,4 +277,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     if getattr(args, "episodes", 1) < 1:
         raise SystemExit("--episodes must be >= 1")
+    if hasattr(args, "device"):
+        try:
+            resolve_device(args.device)
+        except (RuntimeError, ValueError) as error:  # torch: RuntimeError
+            raise SystemExit(f"--device {args.device}: {error}") from None
     args.func(args)

@@ -34,13 +34,26 @@ def test_cli__train_then_evaluate(tmp_path, monkeypatch, capsys) -> None:
         "PAH-DNN_30_steps.zip",
         "PAH-DNN_60_steps.zip",
     ]
-    cli.main(["evaluate", "--model", str(out / "model.zip"), "--episodes", "1"])
+    cli.main(
+        ["evaluate", "--model", str(out / "model.zip"), "--episodes", "1"]
+        + ["--device", "cpu"]
+    )
     assert "ep_reward_L" in capsys.readouterr().out
 
 
 def test_cli__unknown_algorithm_exits() -> None:
     with pytest.raises(SystemExit):
         cli.main(["train", "--algo", "NOPE"])
+
+
+@pytest.mark.parametrize("device", ["gpu", "cuda:0"])
+def test_cli__unusable_device_exits_with_its_reason(device) -> None:
+    import torch
+
+    if device.startswith("cuda") and torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    with pytest.raises(SystemExit, match=f"--device {device}"):
+        cli.main(["train", "--device", device])
 
 
 def test_cli__resume_finds_the_checkpoint_replay_buffer(tmp_path) -> None:

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from conftest import SMALL_NETS, fast_pah_kwargs
 from fake_ramp_env import FakeRampEnv
@@ -129,3 +130,57 @@ def test_episode_checkpoints__keep_only_the_latest_replay_buffer(tmp_path) -> No
     assert len(list(tmp_path.glob("pah_*_steps.zip"))) == model.num_episodes
     (buffer,) = tmp_path.glob("pah_replay_buffer_*_steps.pkl")
     assert buffer.name == f"pah_replay_buffer_{ckpt.num_timesteps}_steps.pkl"
+
+
+def test_replay_buffers__sample_on_the_loading_models_device(tmp_path) -> None:
+    model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
+    model.learn(200, progress_bar=False)
+    for buffer in (model.lane_buffer, model.follow_buffer):
+        buffer.device = torch.device("meta")  # as if saved by a model elsewhere
+    model.save_replay_buffer(tmp_path / "replay.pkl")
+    fresh = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=1, **fast_pah_kwargs())
+    fresh.load_replay_buffer(tmp_path / "replay.pkl")
+    rng = np.random.default_rng(0)
+    for buffer in (fresh.lane_buffer, fresh.follow_buffer):
+        batch = buffer.sample(8, rng)
+        assert batch.rewards.device.type == "cpu"
+        assert all(t.device.type == "cpu" for t in batch.observations.values())
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
+def test_device__cuda_without_a_cuda_device_is_an_error() -> None:
+    with pytest.raises(ValueError, match="no CUDA device"):
+        ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, device="cuda")
+    assert ha.make_algorithm("PAH-DNN", FakeRampEnv(), device="auto").device.type == (
+        "cpu"
+    )
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+@pytest.mark.parametrize("algorithm", ["PAH-MLGAT", "D3QN"])
+def test_cuda__trains_on_the_gpu_and_loads_on_the_cpu(tmp_path, algorithm) -> None:
+    kwargs = (
+        fast_pah_kwargs()
+        if algorithm != "D3QN"
+        else {"features_extractor_kwargs": SMALL_NETS}
+    )
+    model = ha.make_algorithm(algorithm, FakeRampEnv(), seed=0, device="cuda", **kwargs)
+    model.learn(300, progress_bar=False)
+    nets = model._state_dicts()
+    assert all(
+        t.device.type == "cuda"
+        for state in nets.values()
+        for net in state.values()
+        if isinstance(net, dict)
+        for t in net.values()
+        if isinstance(t, torch.Tensor)
+    )
+    model.save(tmp_path / "model")
+    model.save_replay_buffer(tmp_path / "replay.pkl")
+    loaded = ha.load_algorithm(str(tmp_path / "model.zip"), device="cpu")
+    loaded.load_replay_buffer(tmp_path / "replay.pkl")
+    obs, _ = FakeRampEnv().reset(seed=3)
+    gpu, _ = model.predict(obs)
+    cpu, _ = loaded.predict(obs)
+    np.testing.assert_allclose(gpu["accel"], cpu["accel"], atol=1e-4)
+    loaded.learn(50, progress_bar=False, reset_num_timesteps=False)  # on the CPU
