@@ -166,18 +166,18 @@ def test_cuda__trains_on_the_gpu_and_loads_on_the_cpu(tmp_path, algorithm) -> No
     )
     model = ha.make_algorithm(algorithm, FakeRampEnv(), seed=0, device="cuda", **kwargs)
     model.learn(300, progress_bar=False)
-    nets = model._state_dicts()
-    assert all(
-        t.device.type == "cuda"
-        for state in nets.values()
-        for net in state.values()
-        if isinstance(net, dict)
-        for t in net.values()
-        if isinstance(t, torch.Tensor)
-    )
+    agents = [getattr(model, a, None) for a in ("lane_agent", "follow_agent", "agent")]
+    nets = [n for a in agents if a is not None for n in vars(a).values()]
+    devices = {
+        p.device.type for n in nets if isinstance(n, torch.nn.Module)
+        for p in n.parameters()
+    }  # fmt: skip
+    assert devices == {"cuda"}
     model.save(tmp_path / "model")
     model.save_replay_buffer(tmp_path / "replay.pkl")
-    loaded = ha.load_algorithm(str(tmp_path / "model.zip"), device="cpu")
+    loaded = ha.load_algorithm(
+        str(tmp_path / "model.zip"), env=FakeRampEnv(), device="cpu"
+    )
     loaded.load_replay_buffer(tmp_path / "replay.pkl")
     obs, _ = FakeRampEnv().reset(seed=3)
     gpu, _ = model.predict(obs)
