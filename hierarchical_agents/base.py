@@ -377,7 +377,7 @@ class CAVAlgorithm(ABC):
         """
         if episode_start is not None and bool(np.any(episode_start)):
             state = None
-        with torch.no_grad():
+        with torch.inference_mode():
             return self._act(observation, state, deterministic, lane_decision)
 
     # -------------------------------------------------------------- save/load

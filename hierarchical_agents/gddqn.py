@@ -116,7 +116,7 @@ class GDDQN:
             device,
         )
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(
         self, obs: dict[str, Tensor], epsilon: float, rng: np.random.Generator
     ) -> np.ndarray:

@@ -121,7 +121,7 @@ class GDPG:
             device,
         )
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(
         self, obs: dict[str, Tensor], sigma: float, rng: np.random.Generator
     ) -> np.ndarray:
