@@ -83,6 +83,7 @@ class GraphReplayBuffer:
         self.next_index = np.zeros((buffer_size, m), dtype=np.int64)
         self.pos = 0
         self.full = False
+        self._valid_flat: np.ndarray | None = None  # cache, see ``_valid_indices``
 
     def __len__(self) -> int:
         """Number of stored transitions."""
@@ -96,6 +97,7 @@ class GraphReplayBuffer:
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the filled snapshots only (the arrays are preallocated)."""
         state = self.__dict__.copy()
+        state["_valid_flat"] = None
         filled = self.buffer_size if self.full else self.pos
         for name in self._ARRAYS:
             state[name] = state[name][:filled]
@@ -108,6 +110,7 @@ class GraphReplayBuffer:
             array = np.zeros((state["buffer_size"], *filled.shape[1:]), filled.dtype)
             array[: len(filled)] = filled
             state[name] = array
+        state.setdefault("_valid_flat", None)  # pickles of 0.3 lack the cache
         self.__dict__.update(state)
 
     def add_observation(self, obs: dict[str, np.ndarray]) -> int:
@@ -121,6 +124,7 @@ class GraphReplayBuffer:
         self.adj[i] = obs[self.adj_key][: self.n_cavs]
         self.node_mask[i] = obs[NODE_MASK]
         self.valid[i] = False
+        self._valid_flat = None
         self.pos = (i + 1) % self.buffer_size
         self.full = self.full or self.pos == 0
         return i
@@ -146,6 +150,7 @@ class GraphReplayBuffer:
         """
         slots = np.asarray(slots, dtype=bool)
         self.valid[index] |= slots
+        self._valid_flat = None
         self.actions[index, slots] = np.asarray(actions)[slots]
         self.rewards[index, slots] = np.asarray(rewards)[slots]
         self.dones[index, slots] = np.asarray(dones, dtype=np.float32)[slots]
@@ -158,7 +163,7 @@ class GraphReplayBuffer:
         Raises:
             ValueError: if the buffer holds no transition.
         """
-        flat = np.flatnonzero(self.valid)
+        flat = self._valid_indices()
         if flat.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         pick = flat[rng.integers(0, flat.size, size=batch_size)]
@@ -172,6 +177,17 @@ class GraphReplayBuffer:
             rewards=self._tensor(self.rewards[idx, slots]),
             dones=self._tensor(self.dones[idx, slots]),
         )
+
+    def _valid_indices(self) -> np.ndarray:
+        """Flat (snapshot · M + slot) indices of the stored transitions.
+
+        Kept until the next write: a training call draws its gradient steps'
+        batches back to back, and scanning the full buffer (100 000 × 5
+        flags, ≈ 0.3 ms) once per batch cost ≈ 5 % of an F gradient step.
+        """
+        if self._valid_flat is None:
+            self._valid_flat = np.flatnonzero(self.valid)
+        return self._valid_flat
 
     def _obs(self, idx: np.ndarray) -> dict[str, Tensor]:
         return {

@@ -37,6 +37,23 @@ def test_buffer__overwritten_snapshot_drops_its_transitions() -> None:
         buf.sample(4, np.random.default_rng(0))
 
 
+def test_buffer__samples_see_every_write_since_the_last_sample() -> None:
+    env = FakeRampEnv()
+    buf = GraphReplayBuffer(3, env.observation_space, "F", discrete=False)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    i = buf.add_observation(obs)
+    j = buf.add_observation(obs)
+    buf.add_transitions(i, np.array([True, False]), [0.1, 0], [1, 0], [0, 0], j)
+    assert set(buf.sample(32, rng).slots.tolist()) == {0}
+    buf.add_transitions(i, np.array([False, True]), [0, 0.2], [0, 2], [0, 0], j)
+    assert set(buf.sample(32, rng).slots.tolist()) == {0, 1}
+    for _ in range(2):
+        buf.add_observation(obs)  # the second wraps over snapshot i
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(4, rng)
+
+
 def test_step_writer__completes_a_step_with_the_next_snapshot() -> None:
     env = FakeRampEnv()
     buf = GraphReplayBuffer(8, env.observation_space, "F", discrete=False)
