@@ -87,7 +87,7 @@ class GraphReplayBuffer:
 
     def __len__(self) -> int:
         """Number of stored transitions."""
-        return int(self.valid.sum())
+        return int(self._valid_indices().size)
 
     _ARRAYS = (
         "nodes", "adj", "node_mask", "valid", "actions", "rewards", "dones",
