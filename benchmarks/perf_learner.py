@@ -5,7 +5,10 @@ critic + actor, batch 64), one inference (L then F, batch 1) on graphs of
 N = 50 nodes and M = 5 CAV slots, and the learner-side cost per env step under
 the default update schedule (Table III interpretation, docs/agents.md):
 inference + F updates × gradient_steps / train_freq + L updates ×
-gradient_steps / (train_freq · Δ). Prints medians [ms].
+gradient_steps / (train_freq · Δ). Prints medians [ms], and the number of
+top-level tensor operations (``aten::`` calls, forward and backward) of one L
+and one F update, counted with ``torch.profiler``: at batch 64 an update's
+cost is mostly the fixed cost per operation, not arithmetic.
 
 With ``--end-to-end``, each algorithm of Table II instead runs ``learn`` on the
 real env (the default traffic, the graph mode it needs): a warm-up past every
@@ -104,6 +107,19 @@ def median_ms(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+def top_level_ops(fn: Callable[[], object]) -> int:
+    """``aten::`` calls of one ``fn()`` not nested inside another ``aten::`` call."""
+    fn()
+    with torch.profiler.profile() as prof:
+        fn()
+    return sum(
+        1
+        for event in prof.events()
+        if event.name.startswith("aten::")
+        and not (event.cpu_parent and event.cpu_parent.name.startswith("aten::"))
+    )
+
+
 class Stopwatch:
     """Sums the wall time of the calls to the functions it wraps [s]."""
 
@@ -190,7 +206,7 @@ def main() -> None:
     l_rate = lp.gradient_steps / (lp.train_freq * DELTA)
     print(f"threads={args.threads}, batch={lp.batch_size}, N={N}, M={M} [ms]")
     header = f"{'extractor':<10} {'L update':>9} {'F update':>9} {'act L+F':>8}"
-    print(header + f" {'per env step':>13}")
+    print(header + f" {'per env step':>13} {'L ops':>6} {'F ops':>6}")
     for name, cls in (
         ("DNN", MLPExtractor),
         ("GCN", GCNExtractor),
@@ -199,14 +215,16 @@ def main() -> None:
     ):
         lane = GDDQN.from_hyperparams(space, 3, cls, {"dimension": "L"}, lp)
         follow = GDPG.from_hyperparams(space, cls, {"dimension": "F"}, fp)
-        t_l = median_ms(
-            lambda lane=lane: lane.train_step(lane_buffer.sample(64, rng)),
-            args.repeats,
-        )
-        t_f = median_ms(
-            lambda follow=follow: follow.train_step(follow_buffer.sample(64, rng)),
-            args.repeats,
-        )
+
+        def lane_update(lane=lane) -> None:
+            lane.train_step(lane_buffer.sample(64, rng))
+
+        def follow_update(follow=follow) -> None:
+            follow.train_step(follow_buffer.sample(64, rng))
+
+        t_l = median_ms(lane_update, args.repeats)
+        t_f = median_ms(follow_update, args.repeats)
+        ops_l, ops_f = top_level_ops(lane_update), top_level_ops(follow_update)
 
         def act(lane=lane, follow=follow) -> None:
             lane.act(one["L"], 0.1, rng)
@@ -214,7 +232,10 @@ def main() -> None:
 
         t_a = median_ms(act, args.repeats * 5)
         per_step = t_a + f_rate * t_f + l_rate * t_l
-        print(f"{name:<10} {t_l:>9.2f} {t_f:>9.2f} {t_a:>8.2f} {per_step:>13.2f}")
+        print(
+            f"{name:<10} {t_l:>9.2f} {t_f:>9.2f} {t_a:>8.2f} {per_step:>13.2f}"
+            f" {ops_l:>6} {ops_f:>6}"
+        )
 
 
 if __name__ == "__main__":
