@@ -84,6 +84,10 @@ class RewardConfig:
         lane_crash_penalty: L penalty when it crashes [once].
         lane_timeout_penalty: L penalty when it is still driving at the time
             limit [once]; the paper has none (0).
+        guard_refusal_penalty: L penalty per lane command the lane-change
+            guard refuses (``RampConfig.cav_safe_braking``) [per refusal]; 0
+            (the paper has no guard) leaves a refused command free, so the L
+            learner need not judge the gap itself. Needs the guard on.
         c2: C2, base of the F safety term (> 1) [].
         follow_safety_weight: w_F, F safety penalty per same-lane neighbour at
             κ = 1 [per step].
@@ -112,6 +116,7 @@ class RewardConfig:
     missed_exit_penalty: float = 25.0
     lane_crash_penalty: float = 50.0
     lane_timeout_penalty: float = 0.0
+    guard_refusal_penalty: float = 0.0
     c2: float = 3.0
     follow_safety_weight: float = 0.25
     lane_speed_ranges: tuple[tuple[float, float], ...] = (
@@ -271,6 +276,12 @@ class RampConfig:
         for name, cls in (("graph_params", GraphConfig), ("reward", RewardConfig)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__} or a mapping")
+        if self.reward.guard_refusal_penalty and self.cav_safe_braking is None:
+            raise ValueError(
+                f"reward.guard_refusal_penalty={self.reward.guard_refusal_penalty} "
+                "charges the lane commands the lane-change guard refuses, and the "
+                "guard is off: set cav_safe_braking too"
+            )
 
     @property
     def n_steps(self) -> int:

@@ -21,6 +21,8 @@ L terms (names in :data:`L_TERMS`):
   within ``slow_lane_zone`` metres before the diverge point.
 - ``lane_change`` (f3, comfort): −w3·(lane changes started in the last
   ``lane_change_window`` seconds), see :class:`LaneChangeHistory`.
+- ``guard_refusal`` (not in the paper; 0 by default): −``guard_refusal_penalty``
+  on the step the lane-change guard refuses the CAV's command.
 - ``exit``, ``missed_exit``, ``crash``, ``timeout``: on the step the outcome
   becomes final (``timeout``: still driving at the time limit).
 
@@ -68,6 +70,7 @@ L_TERMS = (
     "fast_lane",
     "slow_lane",
     "lane_change",
+    "guard_refusal",
     "exit",
     "missed_exit",
     "crash",
@@ -136,6 +139,7 @@ def lane_reward_terms(
     state: TrafficState,
     kappa: np.ndarray,
     recent_lane_changes: np.ndarray,
+    refused: np.ndarray,
     finished: np.ndarray,
     outcome: np.ndarray,
     cfg: RampConfig,
@@ -143,13 +147,16 @@ def lane_reward_terms(
     """L-dimension reward terms of one step, per CAV.
 
     Terms that read the state (safety, f1, f2, f3) are paid to the CAVs on
-    the road after the step; the terminal terms to the CAVs that ``finished``.
+    the road after the step; the guard's refusal penalty to the CAVs whose
+    command it refused; the terminal terms to the CAVs that ``finished``.
 
     Args:
         state: The traffic state after the step.
         kappa: κ after the step, [N, 6] or [M, 6] (rows 0..M-1 are used).
         recent_lane_changes: [M] lane changes started in the last
             ``cfg.reward.lane_change_window`` seconds (:class:`LaneChangeHistory`).
+        refused: [M] the lane-change guard refused this step's command
+            (``StepReport.lane_change_refused``).
         finished: [M] the outcome became final this step.
         outcome: [M] :class:`~mixed_autonomy_env.sim.state.Outcome` codes.
         cfg: Scenario configuration (``cfg.reward`` holds the constants).
@@ -172,6 +179,7 @@ def lane_reward_terms(
         "fast_lane": (on & fast) * (r.fast_lane_reward * driven / r.fast_lane_zone),
         "slow_lane": (on & slow) * (r.slow_lane_reward * driven / r.slow_lane_zone),
         "lane_change": on * (-r.lane_change_penalty * recent_lane_changes),
+        "guard_refusal": np.asarray(refused, dtype=bool) * -r.guard_refusal_penalty,
         "exit": (ended & (outcome == Outcome.EXITED)) * r.exit_bonus,
         "missed_exit": (ended & (outcome == Outcome.MISSED_EXIT))
         * -r.missed_exit_penalty,
@@ -295,7 +303,13 @@ class RewardTracker:
         self.history.record(report.lane_change_started, sim.time)
         recent = self.history.count(sim.time, cfg.reward.lane_change_window)
         lane = lane_reward_terms(
-            sim.state, kappa, recent, report.finished, report.outcome, cfg
+            sim.state,
+            kappa,
+            recent,
+            report.lane_change_refused,
+            report.finished,
+            report.outcome,
+            cfg,
         )
         follow = follow_reward_terms(
             sim.state,

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mixed_autonomy_env.config import RampConfig
+from mixed_autonomy_env.config import RampConfig, from_mapping
 from mixed_autonomy_env.rewards import (
     F_TERMS,
     L_TERMS,
@@ -40,9 +40,17 @@ def make_state(cavs):
     return state
 
 
-def lane_terms(state, kappa=NO_RISK, recent=None, finished=NONE, outcome=DRIVING):
+def lane_terms(
+    state,
+    kappa=NO_RISK,
+    recent=None,
+    finished=NONE,
+    outcome=DRIVING,
+    refused=NONE,
+    cfg=CFG,
+):
     recent = np.zeros(M) if recent is None else recent
-    return lane_reward_terms(state, kappa, recent, finished, outcome, CFG)
+    return lane_reward_terms(state, kappa, recent, refused, finished, outcome, cfg)
 
 
 def follow_terms(
@@ -104,6 +112,27 @@ def test_lane_change_comfort__linear_in_recent_lane_changes():
     f3 = lane_terms(state, recent=np.array([0, 1, 2]))["lane_change"]
     w = CFG.reward.lane_change_penalty
     assert f3.tolist() == pytest.approx([0.0, -w, -2 * w])
+
+
+def test_guard_refusal__charged_per_refused_command_only_when_set():
+    state = make_state([(300.0, 1, 20.0)] * M)
+    refused = np.array([True, False, True])
+    assert not np.any(lane_terms(state, refused=refused)["guard_refusal"])
+    cfg = RampConfig(
+        n_cavs=M,
+        max_vehicles=6,
+        cav_safe_braking=5.0,
+        reward=RewardConfig(guard_refusal_penalty=7.0),
+    )
+    terms = lane_terms(state, refused=refused, cfg=cfg)
+    assert terms["guard_refusal"].tolist() == [-7.0, 0.0, -7.0]
+
+
+def test_guard_refusal_penalty__without_the_guard__raises():
+    with pytest.raises(ValueError, match="guard_refusal_penalty.*cav_safe_braking"):
+        RampConfig(reward=RewardConfig(guard_refusal_penalty=5.0))
+    with pytest.raises(ValueError, match="guard_refusal_penalty.*cav_safe_braking"):
+        from_mapping(RampConfig, {"reward": {"guard_refusal_penalty": 5.0}})
 
 
 def test_terminal_terms__on_the_finishing_step_only():
@@ -177,6 +206,7 @@ def test_tracker__pays_l_terms_summed_over_the_window_and_f_every_step():
     report = SimpleNamespace(
         appeared=np.array([False, False, True]),
         lane_change_started=NONE,
+        lane_change_refused=NONE,
         finished=NONE,
         outcome=DRIVING,
         accel=np.zeros(M),

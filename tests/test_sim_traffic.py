@@ -253,7 +253,20 @@ def test_cav_safe_braking__starts_only_changes_into_a_safe_gap(
         report = sim.step(np.zeros(1), np.array([-1]))  # merge into lane 0
         assert report.lane_change_started[0] == expected
         assert report.lane_command_ignored[0] == (not expected)
+        assert report.lane_change_refused[0] == (not expected)
         assert sim.state.changing[0] == expected
+
+
+def test_cav_safe_braking__reports_only_its_own_refusals():
+    """A command ignored for another reason (mid-change) is not a refusal."""
+    sim = RampSimulator(GUARDED)
+    sim.reset(0)
+    sim.state.x[0] = 100.0
+    assert sim.step(np.zeros(1), np.array([-1])).lane_change_started[0]
+    sim.add_vehicle(SLOW_LANE, sim.state.x[0], 15.0, 15.0)  # one the guard refuses
+    report = sim.step(np.zeros(1), np.array([-1]))
+    assert report.lane_command_ignored[0]
+    assert not report.lane_change_refused[0]
 
 
 @pytest.mark.parametrize("value", [0.0, -2.0, float("nan"), "2"])

@@ -49,6 +49,9 @@ class StepReport:
         energy: Tractive energy spent in the step [J] (0 when off the road).
         accel: Acceleration realised in the step [m/s^2].
         lane_command_ignored: A non-keep command was not executed.
+        lane_change_refused: A non-keep command the road allowed was refused
+            by the lane-change guard (``cfg.cav_safe_braking``); a subset of
+            ``lane_command_ignored``, all False without the guard.
         lane_change_started: A lane change began this step.
         appeared: The CAV entered the road this step.
         finished: Its outcome became final this step.
@@ -60,6 +63,7 @@ class StepReport:
     energy: np.ndarray
     accel: np.ndarray
     lane_command_ignored: np.ndarray
+    lane_change_refused: np.ndarray
     lane_change_started: np.ndarray
     appeared: np.ndarray
     finished: np.ndarray
@@ -275,7 +279,7 @@ class RampSimulator:
 
         # self.occupancy indexes the current state; rebuild it only after a
         # CAV changed lanes, the one thing that alters it before the move.
-        ignored, started = self._start_cav_lane_changes(lane_command)
+        ignored, refused, started = self._start_cav_lane_changes(lane_command)
         occ = LaneOccupancy.of(s) if started.any() else self.occupancy
         acc = self._drive_hvs(occ)
         acc[:m] = np.minimum(np.maximum(accel, cfg.cav_accel_min), cfg.cav_accel_max)
@@ -300,6 +304,7 @@ class RampSimulator:
             energy=energy,
             accel=cav_accel,
             lane_command_ignored=ignored,
+            lane_change_refused=refused,
             lane_change_started=started,
             appeared=appeared,
             finished=finished,
@@ -332,12 +337,17 @@ class RampSimulator:
     # ------------------------------------------------------------ lane changes
     def _start_cav_lane_changes(
         self, command: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Start the CAV lane changes that are possible; report the others."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Start the CAV lane changes that are possible; report the others.
+
+        Returns:
+            ``(ignored, refused, started)``, [M] bool each: commands not run,
+            those of them the guard refused, and the changes begun.
+        """
         cfg, s, m = self.cfg, self.state, self.n_cavs
         wants = s.active[:m] & (command != LANE_KEEP)
         if not wants.any():
-            return wants, wants.copy()
+            return wants, wants.copy(), wants.copy()
         lane = s.lane[:m]
         target = lane - command  # left (-1) -> toward lane 2
         x = s.x[:m]
@@ -349,11 +359,13 @@ class RampSimulator:
         onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
         merge_in = (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | in_diverge)
         ok = wants & ~s.changing[:m] & (main_to_main | onto_exit | merge_in)
+        refused = np.zeros(m, dtype=bool)
         if cfg.cav_safe_braking is not None and ok.any():
-            ok &= self._collision_free(target, cfg.cav_safe_braking)
+            refused = ok & ~self._collision_free(target, cfg.cav_safe_braking)
+            ok &= ~refused
         idx = np.flatnonzero(ok)
         self._begin_change(idx, target[idx])
-        return wants & ~ok, ok
+        return wants & ~ok, refused, ok
 
     def _collision_free(self, target: np.ndarray, safe_braking: float) -> np.ndarray:
         """Whether each CAV slot can move into ``target`` without a collision.
