@@ -267,3 +267,61 @@ def test_validation_settings__recorded_only_when_on():
     assert (on["validate_every"], on["validate_episodes"]) == (5, 10)
     with pytest.raises(ValueError, match="validate_every"):
         dataclasses.replace(spec, validate_every=-1)
+
+
+def test_train_env__applies_to_training_only(tmp_path):
+    from hierarchical_agents.benchmark.cell import CellSpec, read_csv, run_cell
+
+    spec = CellSpec(
+        algorithm="PAH-DNN",
+        seed=0,
+        out_dir=str(tmp_path),
+        train_episodes=2,
+        test_episodes=2,
+        checkpoint_every=1,
+        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+        train_env_config={"episode_seconds": 8.0},
+    )
+    result = run_cell(spec)
+    assert result.status == "done", result.error
+    train = read_csv(spec.folder / "train_episodes.csv")
+    test = read_csv(spec.folder / "test_episodes.csv")
+    assert max(r["ep_len"] for r in train) <= 80  # 8 s of 0.1 s steps
+    assert max(r["ep_len"] for r in test) > 80
+
+
+def test_train_env__recorded_when_set_and_must_keep_the_spaces():
+    from hierarchical_agents.benchmark.cell import (
+        CellSpec,
+        cell_env_config,
+        cell_settings,
+        check_train_env,
+    )
+
+    spec = CellSpec("PAH-DNN", 0, "out", 3, 1, 1, env_config={"reward": {"c1": 2.0}})
+    assert "train_env_config" not in cell_settings(spec)
+    guarded = dataclasses.replace(
+        spec,
+        train_env_config={
+            "cav_safe_braking": 5.0,
+            "reward": {"guard_refusal_penalty": 50.0},
+        },
+    )
+    training = cell_env_config(guarded, training=True)
+    assert training["reward"] == {"c1": 2.0, "guard_refusal_penalty": 50.0}
+    assert "cav_safe_braking" not in cell_env_config(guarded)
+    recorded = cell_settings(guarded)["train_env_config"]
+    assert recorded["cav_safe_braking"] == 5.0
+    assert recorded["reward"]["c1"] == 2.0
+    check_train_env(guarded)
+    with pytest.raises(ValueError, match="observation_space"):
+        check_train_env(
+            dataclasses.replace(spec, train_env_config={"route_features": False})
+        )
+
+
+def test_train_env__changing_it_refuses_a_rerun(first_run):
+    out, _ = first_run
+    proc = _run(out, "--train-env", "episode_seconds=20")
+    assert proc.returncode == 2, proc.stderr
+    assert "train_env_config" in proc.stderr

@@ -75,6 +75,7 @@ from hierarchical_agents.evaluation import (
     VALIDATION_SEED_BASE,
     evaluate,
 )
+from hierarchical_agents.overrides import merge
 from hierarchical_agents.registry import (
     algorithm_env_config,
     load_algorithm,
@@ -97,6 +98,10 @@ class CellSpec:
         checkpoint_every: Checkpoint period [episodes].
         overrides: Constructor overrides for the algorithm.
         env_config: Extra env config (on top of what the algorithm needs).
+        train_env_config: Env config of the training episodes only, merged
+            over ``env_config`` (e.g. a training-time lane-change guard);
+            validation and test episodes run on ``env_config`` alone. It must
+            leave the observation and action spaces as they are.
         validate_every: Validation period [episodes]; 0 turns validation off
             (the final model is tested).
         validate_episodes: Greedy episodes per validation.
@@ -110,6 +115,7 @@ class CellSpec:
     checkpoint_every: int
     overrides: dict[str, Any] = field(default_factory=dict)
     env_config: dict[str, Any] = field(default_factory=dict)
+    train_env_config: dict[str, Any] = field(default_factory=dict)
     validate_every: int = 0
     validate_episodes: int = 10
 
@@ -159,8 +165,9 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
     constructor overrides are recorded as given. The checkpoint period and the
     output folder are left out: they change where and how often a cell saves,
     not what it learns. The validation settings are recorded only when
-    validation is on (they decide which model is tested), so that folders run
-    without it keep matching.
+    validation is on (they decide which model is tested), and the training
+    env only when it differs from the test env, so that folders run without
+    either keep matching.
     """
     settings = {
         "algorithm": spec.algorithm,
@@ -170,6 +177,9 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
         "overrides": spec.overrides,
         "env_config": asdict(make_config(cell_env_config(spec))),
     }
+    if spec.train_env_config:
+        training = cell_env_config(spec, training=True)
+        settings["train_env_config"] = asdict(make_config(training))
     if spec.validate_every:
         settings["validate_every"] = spec.validate_every
         settings["validate_episodes"] = spec.validate_episodes
@@ -396,23 +406,53 @@ def run_cell(spec: CellSpec) -> CellResult:
 
 
 def cell_env_config(
-    spec: CellSpec, record_trajectories: bool = False
+    spec: CellSpec, record_trajectories: bool = False, training: bool = False
 ) -> dict[str, Any]:
-    """The env config of a cell: the extra config plus what its algorithm needs."""
+    """The env config of a cell: the extra config plus what its algorithm needs.
+
+    Args:
+        spec: The cell.
+        record_trajectories: Record every vehicle's trajectory (tests).
+        training: The training env's config, with ``spec.train_env_config``.
+    """
     needs = {} if spec.algorithm == RULE_BASED else algorithm_env_config(spec.algorithm)
-    return {**spec.env_config, **needs, "record_trajectories": record_trajectories}
+    extra = spec.env_config
+    if training:
+        extra = merge(extra, spec.train_env_config)
+    return {**extra, **needs, "record_trajectories": record_trajectories}
 
 
-def make_env(spec: CellSpec, record_trajectories: bool = False) -> MixedAutonomyRampEnv:
+def make_env(
+    spec: CellSpec, record_trajectories: bool = False, training: bool = False
+) -> MixedAutonomyRampEnv:
     """The env of a cell (:func:`cell_env_config`)."""
-    return MixedAutonomyRampEnv(config=cell_env_config(spec, record_trajectories))
+    return MixedAutonomyRampEnv(
+        config=cell_env_config(spec, record_trajectories, training)
+    )
+
+
+def check_train_env(spec: CellSpec) -> None:
+    """Raise ValueError if the training env's spaces differ from the test env's.
+
+    A model trained on one observation space cannot be tested on another, so
+    ``train_env_config`` may change the dynamics and rewards, not the spaces.
+    """
+    if not spec.train_env_config:
+        return
+    train, test = make_env(spec, training=True), make_env(spec)
+    for name in ("observation_space", "action_space"):
+        if getattr(train, name) != getattr(test, name):
+            raise ValueError(
+                f"--train-env {spec.train_env_config} changes the {name} of "
+                f"{spec.algorithm}'s env; give such settings with --env"
+            )
 
 
 def _train_and_test(spec: CellSpec) -> CellResult:
     if spec.algorithm == RULE_BASED:
         return _test_rule_based(spec)
     folder = spec.folder
-    env = make_env(spec)
+    env = make_env(spec, training=True)
     checkpoint = folder / "checkpoint.zip"
     if (folder / "model.zip").exists():  # trained, test unfinished
         model = load_algorithm(str(folder / "model.zip"), env=env)

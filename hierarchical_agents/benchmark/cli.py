@@ -23,7 +23,11 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from hierarchical_agents.benchmark.backends import BACKENDS, default_workers, runner
-from hierarchical_agents.benchmark.cell import CellSpec, settings_conflict
+from hierarchical_agents.benchmark.cell import (
+    CellSpec,
+    check_train_env,
+    settings_conflict,
+)
 from hierarchical_agents.benchmark.profiles import (
     ALL_ROWS,
     PROFILES,
@@ -133,6 +137,15 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="env config override for every cell, e.g. episode_seconds=60",
     )
+    p.add_argument(
+        "--train-env",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env config override of the training episodes only, over --env; "
+        "validation and tests keep --env's env (e.g. cav_safe_braking=5.0); "
+        "it may not change the observation or action space",
+    )
     return p
 
 
@@ -168,12 +181,14 @@ def build_specs(
     out = args.out or Path("results") / profile.name
     sets = parse_assignments(args.set, "--set", ALL_ROWS)
     env_config = env_overrides(args.env)
+    train_env_config = env_overrides(args.train_env)
     specs = []
     for algorithm in profile.algorithms:
         overrides = exploration_overrides(algorithm, profile)
         for target, path, value in sets:
             if target in (None, algorithm):
                 overrides = merge(overrides, nested(path, value))
+        trains_nothing = algorithm == RULE_BASED
         for seed in profile.seeds:
             specs.append(
                 CellSpec(
@@ -185,10 +200,10 @@ def build_specs(
                     checkpoint_every=profile.checkpoint_every,
                     overrides=overrides,
                     env_config=env_config,
-                    # the rule-based row is not trained: nothing to select
-                    validate_every=0
-                    if algorithm == RULE_BASED
-                    else profile.validate_every,
+                    # the rule-based row is not trained: no training env and
+                    # nothing to select
+                    train_env_config={} if trains_nothing else train_env_config,
+                    validate_every=0 if trains_nothing else profile.validate_every,
                     validate_episodes=profile.validate_episodes,
                 )
             )
@@ -235,6 +250,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
     args = parser.parse_args(argv)
     try:
         specs, out = build_specs(args)
+        for spec in specs:
+            check_train_env(spec)
         run = runner(args.backend, args.workers, args.address)
     except ValueError as err:
         parser.error(str(err))
