@@ -10,10 +10,15 @@ samples are SB3-style NamedTuples of (snapshot, slot) pairs.
 
 To keep memory low only the CAV rows ``adj[:M]`` are stored (HV rows hold only
 their self-loop, which the extractors rebuild), and only one dimension's keys.
+
+``PrioritizedGraphReplayBuffer`` draws the same transitions in proportion to
+their TD errors (proportional prioritised replay, Schaul et al., 2016); the
+paper samples uniformly, which ``replay_buffer`` builds for α = 0.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -22,6 +27,7 @@ from gymnasium import spaces
 from torch import Tensor
 
 from hierarchical_agents.adapter import NODE_MASK, adj_key, graph_sizes, nodes_key
+from hierarchical_agents.sum_tree import SumTree
 
 
 class GraphReplaySamples(NamedTuple):
@@ -35,6 +41,10 @@ class GraphReplaySamples(NamedTuple):
         next_observations: like ``observations``.
         rewards: [B] float.
         dones: [B] float, 1 where the slot's outcome is final (no bootstrap).
+        weights: [B] float importance-sampling weights of a prioritised draw
+            (largest 1), or None for a uniform draw.
+        indices: [B] int64 flat (snapshot · M + slot) indices of a prioritised
+            draw, for ``update_priorities``; None for a uniform draw.
     """
 
     observations: dict[str, Tensor]
@@ -43,6 +53,8 @@ class GraphReplaySamples(NamedTuple):
     next_observations: dict[str, Tensor]
     rewards: Tensor
     dones: Tensor
+    weights: Tensor | None = None
+    indices: np.ndarray | None = None
 
 
 class GraphReplayBuffer:
@@ -157,8 +169,16 @@ class GraphReplayBuffer:
         nxt = np.broadcast_to(np.asarray(next_index), slots.shape)
         self.next_index[index, slots] = nxt[slots]
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> GraphReplaySamples:
+    def sample(
+        self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
+    ) -> GraphReplaySamples:
         """Draw ``batch_size`` transitions uniformly (with replacement).
+
+        Args:
+            batch_size: transitions to draw.
+            rng: the learner's generator.
+            beta: importance-sampling exponent of a prioritised buffer; a
+                uniform draw needs no weights (``weights`` is None).
 
         Raises:
             ValueError: if the buffer holds no transition.
@@ -166,9 +186,15 @@ class GraphReplayBuffer:
         flat = self._valid_indices()
         if flat.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        pick = flat[rng.integers(0, flat.size, size=batch_size)]
+        return self._samples(flat[rng.integers(0, flat.size, size=batch_size)])
+
+    def _samples(
+        self, pick: np.ndarray, weights: np.ndarray | None = None
+    ) -> GraphReplaySamples:
+        """The transitions at flat indices ``pick``."""
         idx, slots = np.divmod(pick, self.n_cavs)
         nxt = self.next_index[idx, slots]
+        prioritised = weights is not None
         return GraphReplaySamples(
             observations=self._obs(idx),
             slots=self._tensor(slots),
@@ -176,6 +202,8 @@ class GraphReplayBuffer:
             next_observations=self._obs(nxt),
             rewards=self._tensor(self.rewards[idx, slots]),
             dones=self._tensor(self.dones[idx, slots]),
+            weights=self._tensor(weights.astype(np.float32)) if prioritised else None,
+            indices=pick if prioritised else None,
         )
 
     def _valid_indices(self) -> np.ndarray:
@@ -198,6 +226,169 @@ class GraphReplayBuffer:
 
     def _tensor(self, array: np.ndarray) -> Tensor:
         return torch.as_tensor(array, device=self.device)
+
+
+class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
+    """``GraphReplayBuffer`` that draws transitions in proportion to priority.
+
+    A transition's priority is (|δ| + ``priority_offset``)^α, δ its last TD
+    error; a new one gets the largest priority so far, so it is drawn at least
+    once soon. Draws are stratified over the total priority and carry the
+    importance-sampling weights (p_i / min_batch p)^(−β), largest 1 in each
+    batch, that correct the TD loss toward the uniform expectation.
+
+    Args:
+        buffer_size: number of snapshots kept.
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        discrete: whether actions are integer indices (else float).
+        alpha: priority exponent α > 0 (α = 0 is uniform: ``GraphReplayBuffer``).
+        priority_offset: added to |δ| so no stored transition becomes undrawable.
+        device: torch device of the samples.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        dimension: str,
+        discrete: bool,
+        alpha: float,
+        priority_offset: float = 1e-3,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        super().__init__(buffer_size, observation_space, dimension, discrete, device)
+        if alpha <= 0:
+            raise ValueError(f"alpha must be > 0, got {alpha}")
+        if priority_offset <= 0:
+            raise ValueError(f"priority_offset must be > 0, got {priority_offset}")
+        self.alpha = alpha
+        self.priority_offset = priority_offset
+        self.priorities = SumTree(buffer_size * self.n_cavs)
+        self.max_priority = 1.0
+
+    def add_observation(self, obs: dict[str, np.ndarray]) -> int:
+        """Store a snapshot; the overwritten one's transitions get priority 0."""
+        i = super().add_observation(obs)
+        self.priorities.set(self._flat(i, np.arange(self.n_cavs)), 0.0)
+        return i
+
+    def add_transitions(
+        self,
+        index: int,
+        slots: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        dones: np.ndarray,
+        next_index: np.ndarray | int,
+    ) -> None:
+        """As ``GraphReplayBuffer.add_transitions``; new ones at max priority."""
+        super().add_transitions(index, slots, actions, rewards, dones, next_index)
+        new = np.flatnonzero(np.asarray(slots, dtype=bool))
+        self.priorities.set(self._flat(index, new), self.max_priority)
+
+    def sample(
+        self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
+    ) -> GraphReplaySamples:
+        """Draw ``batch_size`` transitions, one per equal slice of the priority.
+
+        Args:
+            batch_size: transitions to draw.
+            rng: the learner's generator.
+            beta: importance-sampling exponent β ∈ [0, 1] (1: full correction).
+
+        Raises:
+            ValueError: if the buffer holds no transition or β is out of range.
+        """
+        if not 0.0 <= beta <= 1.0:
+            raise ValueError(f"beta must be in [0, 1], got {beta}")
+        total = self.priorities.total
+        if total <= 0.0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
+        pick = self.priorities.find(mass)
+        priority = self.priorities.get(pick)
+        weights = (priority / priority.min()) ** -beta
+        return self._samples(pick, weights)
+
+    def update_priorities(self, indices: np.ndarray, td_errors: np.ndarray) -> None:
+        """Set the priorities of drawn transitions from their new TD errors.
+
+        Args:
+            indices: [B] ``GraphReplaySamples.indices`` of the draw.
+            td_errors: [B] |δ| of each drawn transition.
+        """
+        priority = (np.abs(td_errors) + self.priority_offset) ** self.alpha
+        # A transition overwritten since the draw keeps priority 0.
+        alive = self.priorities.get(indices) > 0
+        self.priorities.set(indices[alive], priority[alive])
+        self.max_priority = max(self.max_priority, float(priority.max()))
+
+    def _flat(self, index: int, slots: np.ndarray) -> np.ndarray:
+        return index * self.n_cavs + slots
+
+
+def replay_buffer(
+    buffer_size: int,
+    observation_space: spaces.Dict,
+    dimension: str,
+    discrete: bool,
+    alpha: float,
+    device: torch.device | str = "cpu",
+) -> GraphReplayBuffer:
+    """A uniform buffer for α = 0 (the paper), else a prioritised one."""
+    if alpha < 0:
+        raise ValueError(f"alpha must be >= 0, got {alpha}")
+    if alpha == 0:
+        return GraphReplayBuffer(
+            buffer_size, observation_space, dimension, discrete, device
+        )
+    return PrioritizedGraphReplayBuffer(
+        buffer_size, observation_space, dimension, discrete, alpha, device=device
+    )
+
+
+def train_on_batch(
+    buffer: GraphReplayBuffer,
+    batch_size: int,
+    rng: np.random.Generator,
+    beta: float,
+    train_step: Callable[[GraphReplaySamples], tuple[Any, ...]],
+) -> tuple[Any, ...]:
+    """Draw a batch, take ``train_step`` on it, feed its TD errors back.
+
+    Args:
+        buffer: the replay buffer.
+        batch_size: transitions per batch.
+        rng: the learner's generator.
+        beta: importance-sampling exponent (used by a prioritised buffer).
+        train_step: returns (losses ..., |δ| [B] numpy array).
+
+    Returns:
+        ``train_step``'s losses, without the TD errors.
+    """
+    batch = buffer.sample(batch_size, rng, beta)
+    *losses, td_errors = train_step(batch)
+    if batch.indices is not None:
+        assert isinstance(buffer, PrioritizedGraphReplayBuffer)
+        buffer.update_priorities(batch.indices, td_errors)
+    return tuple(losses)
+
+
+def importance_weighted(
+    loss: Callable[..., Tensor], q: Tensor, target: Tensor, batch: GraphReplaySamples
+) -> Tensor:
+    """``loss(q, target)``, each sample weighted by the batch's IS weight.
+
+    Args:
+        loss: an elementwise torch loss such as ``F.mse_loss``.
+        q: [B] predictions.
+        target: [B] TD targets.
+        batch: the batch (uniform draws have no weights: the plain mean).
+    """
+    if batch.weights is None:
+        return loss(q, target)
+    return (batch.weights * loss(q, target, reduction="none")).mean()
 
 
 _Pending = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]

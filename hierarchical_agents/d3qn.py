@@ -17,12 +17,12 @@ import numpy as np
 
 from hierarchical_agents.adapter import slot_outcomes, slot_rewards
 from hierarchical_agents.base import CAVAlgorithm, cav_mask, shared_extractor_kwargs
-from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
+from hierarchical_agents.buffers import StepWriter, replay_buffer, train_on_batch
 from hierarchical_agents.extractors import MLPExtractor
 from hierarchical_agents.gddqn import GDDQN
 from hierarchical_agents.hyperparams import DQNHyperparams, from_mapping
 from hierarchical_agents.pah import N_LANE_COMMANDS
-from hierarchical_agents.schedules import ExponentialSchedule
+from hierarchical_agents.schedules import ExponentialSchedule, LinearSchedule
 
 #: Default acceleration set [m/s²]: a_dec = −5 to a_acc = 3 in 1 m/s² steps.
 DEFAULT_ACCELERATIONS = (-5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
@@ -74,8 +74,14 @@ class D3QN(CAVAlgorithm):
         self.epsilon = ExponentialSchedule(
             p.exploration_initial, p.exploration_final, p.exploration_steps
         )
-        self.buffer = GraphReplayBuffer(
-            p.buffer_size, self.observation_space, "L", True, self.device
+        self.beta = LinearSchedule(p.priority_weight_initial, 1.0, p.exploration_steps)
+        self.buffer = replay_buffer(
+            p.buffer_size,
+            self.observation_space,
+            "L",
+            True,
+            p.priority_exponent,
+            self.device,
         )
         self._writer = StepWriter(self.buffer)
 
@@ -122,9 +128,12 @@ class D3QN(CAVAlgorithm):
     def _train(self) -> None:
         t, p = self.num_timesteps, self.dqn_params
         if t >= p.learning_starts and t % p.train_freq == 0 and len(self.buffer):
+            beta = self.beta(t)
             for _ in range(p.gradient_steps):
-                batch = self.buffer.sample(p.batch_size, self.rng)
-                self._record_loss("loss", self.agent.train_step(batch))
+                (loss,) = train_on_batch(
+                    self.buffer, p.batch_size, self.rng, beta, self.agent.train_step
+                )
+                self._record_loss("loss", loss)
 
     def _exploration(self) -> dict[str, float]:
         return {"epsilon": self.epsilon(self.num_timesteps)}

@@ -13,7 +13,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
-from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.buffers import GraphReplaySamples, importance_weighted
 from hierarchical_agents.hyperparams import DQNHyperparams
 from hierarchical_agents.policies import DuelingQNetwork
 
@@ -132,11 +132,15 @@ class GDDQN:
         random = rng.integers(0, self.n_actions, size=greedy.shape[0])
         return np.where(explore, random, greedy)
 
-    def train_step(self, batch: GraphReplaySamples) -> float:
-        """One gradient step and soft target update; returns the TD loss.
+    def train_step(self, batch: GraphReplaySamples) -> tuple[float, np.ndarray]:
+        """One gradient step and soft target update.
 
         The target moves by τ after every update of the online network, as in
-        Algorithm 1.
+        Algorithm 1. A prioritised batch weights each sample's loss by its
+        importance-sampling weight.
+
+        Returns:
+            (TD loss, |δ| [B] of the batch before the step).
         """
         with torch.no_grad():
             target = double_dqn_target(
@@ -148,13 +152,13 @@ class GDDQN:
             )
         q = self.q_net(batch.observations, batch.slots)
         q = q.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
-        loss = self.td_loss(q, target)
+        loss = importance_weighted(self.td_loss, q, target, batch)
         self.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), self.max_grad_norm)
         self.optimizer.step()
         self.soft_update()
-        return float(loss.item())
+        return float(loss.item()), (q - target).abs().detach().cpu().numpy()
 
     def soft_update(self) -> None:
         """Move the target network toward the online one by τ."""

@@ -13,7 +13,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
-from hierarchical_agents.buffers import GraphReplaySamples
+from hierarchical_agents.buffers import GraphReplaySamples, importance_weighted
 from hierarchical_agents.hyperparams import DDPGHyperparams
 from hierarchical_agents.policies import Actor, Critic
 
@@ -135,11 +135,14 @@ class GDPG:
             action = action + rng.normal(0.0, sigma, size=action.shape)
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
-    def train_step(self, batch: GraphReplaySamples) -> tuple[float, float]:
+    def train_step(self, batch: GraphReplaySamples) -> tuple[float, float, np.ndarray]:
         """One critic and actor step, then the soft target updates (Algorithm 1).
 
+        A prioritised batch weights each sample's critic loss by its
+        importance-sampling weight; the actor's loss stays the plain mean.
+
         Returns:
-            (critic loss, actor loss).
+            (critic loss, actor loss, critic |δ| [B] before the step).
         """
         with torch.no_grad():
             next_obs, slots = batch.next_observations, batch.slots
@@ -148,7 +151,7 @@ class GDPG:
             )
             target = ddpg_critic_target(batch.rewards, batch.dones, next_q, self.gamma)
         q = self.critic(batch.observations, batch.actions, slots)
-        critic_loss = F.mse_loss(q, target)
+        critic_loss = importance_weighted(F.mse_loss, q, target, batch)
         self.critic_optimizer.zero_grad()
         critic_loss.backward()
         self.critic_optimizer.step()
@@ -163,7 +166,8 @@ class GDPG:
         actor_loss.backward()
         self.actor_optimizer.step()
         self.soft_update()
-        return float(critic_loss.item()), float(actor_loss.item())
+        td_errors = (q - target).abs().detach().cpu().numpy()
+        return float(critic_loss.item()), float(actor_loss.item()), td_errors
 
     def soft_update(self) -> None:
         """Move both target networks toward the online ones by τ."""

@@ -62,6 +62,10 @@ class DQNHyperparams:
             or ``"huber"`` (SB3's DQN), whose gradient is bounded: it moves the
             rare large errors of crashes (≈ 50) no more than a 1-point error,
             and the advantages of the lane commands stay ≈ 0 (docs/agents.md).
+        priority_exponent: α of prioritised replay (not in the paper, which
+            samples uniformly: α = 0, the default).
+        priority_weight_initial: β_0 of the importance-sampling weights,
+            raised linearly to 1 over ``exploration_steps`` (used for α > 0).
     """
 
     learning_rate: float = 7.5e-4
@@ -78,10 +82,13 @@ class DQNHyperparams:
     net_arch: tuple[int, ...] = (64,)
     max_grad_norm: float = 10.0
     td_loss: str = "mse"
+    priority_exponent: float = 0.0
+    priority_weight_initial: float = 0.4
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
+        _check_priorities(self)
         if self.td_loss not in TD_LOSSES:
             raise ValueError(
                 f"DQNHyperparams.td_loss={self.td_loss!r}: allowed {sorted(TD_LOSSES)}"
@@ -111,6 +118,10 @@ class DDPGHyperparams:
         critic_net_arch: hidden widths of the critic head (wider, §IV-C).
         critic_features_dim: width of the critic's extractor (the actor's is
             the extractor's ``features_dim``).
+        priority_exponent: α of prioritised replay (not in the paper, which
+            samples uniformly: α = 0, the default).
+        priority_weight_initial: β_0 of the importance-sampling weights,
+            raised linearly to 1 over ``noise_steps`` (used for α > 0).
     """
 
     actor_learning_rate: float = 2.5e-5
@@ -128,10 +139,13 @@ class DDPGHyperparams:
     actor_net_arch: tuple[int, ...] = (64, 64)
     critic_net_arch: tuple[int, ...] = (256, 256)
     critic_features_dim: int = 128
+    priority_exponent: float = 0.0
+    priority_weight_initial: float = 0.4
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "noise_steps", "gradient_steps")
+        _check_priorities(self)
 
 
 def _check_positive(obj: object, *names: str) -> None:
@@ -139,3 +153,16 @@ def _check_positive(obj: object, *names: str) -> None:
         value = getattr(obj, name)
         if value < 1:
             raise ValueError(f"{type(obj).__name__}.{name} must be >= 1, got {value}")
+
+
+def _check_priorities(obj: DQNHyperparams | DDPGHyperparams) -> None:
+    name = type(obj).__name__
+    if obj.priority_exponent < 0:
+        raise ValueError(
+            f"{name}.priority_exponent must be >= 0, got {obj.priority_exponent}"
+        )
+    if not 0.0 <= obj.priority_weight_initial <= 1.0:
+        raise ValueError(
+            f"{name}.priority_weight_initial must be in [0, 1], "
+            f"got {obj.priority_weight_initial}"
+        )

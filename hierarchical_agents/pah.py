@@ -34,7 +34,7 @@ from hierarchical_agents.adapter import (
     with_lane_command,
 )
 from hierarchical_agents.base import CAVAlgorithm, cav_mask, shared_extractor_kwargs
-from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
+from hierarchical_agents.buffers import StepWriter, replay_buffer, train_on_batch
 from hierarchical_agents.extractors import MLMGATExtractor
 from hierarchical_agents.gddqn import GDDQN
 from hierarchical_agents.gdpg import GDPG
@@ -43,7 +43,7 @@ from hierarchical_agents.hyperparams import (
     DQNHyperparams,
     from_mapping,
 )
-from hierarchical_agents.schedules import ExponentialSchedule
+from hierarchical_agents.schedules import ExponentialSchedule, LinearSchedule
 
 N_LANE_COMMANDS = 3
 
@@ -114,11 +114,17 @@ class PAH(CAVAlgorithm):
         self.sigma = ExponentialSchedule(
             fp.noise_initial, fp.noise_final, fp.noise_steps
         )
-        self.lane_buffer = GraphReplayBuffer(
-            lp.buffer_size, space, "L", discrete=True, device=self.device
+        self.lane_beta = LinearSchedule(
+            lp.priority_weight_initial, 1.0, lp.exploration_steps
         )
-        self.follow_buffer = GraphReplayBuffer(
-            fp.buffer_size, space, "F", discrete=False, device=self.device
+        self.follow_beta = LinearSchedule(
+            fp.priority_weight_initial, 1.0, fp.noise_steps
+        )
+        self.lane_buffer = replay_buffer(
+            lp.buffer_size, space, "L", True, lp.priority_exponent, self.device
+        )
+        self.follow_buffer = replay_buffer(
+            fp.buffer_size, space, "F", False, fp.priority_exponent, self.device
         )
         self._follow_writer = StepWriter(self.follow_buffer)
         self._lane_column = lane_command_column(space)
@@ -282,9 +288,15 @@ class PAH(CAVAlgorithm):
             and t % fp.train_freq == 0
             and len(self.follow_buffer)
         ):
+            beta = self.follow_beta(t)
             for _ in range(fp.gradient_steps):
-                batch = self.follow_buffer.sample(fp.batch_size, self.rng)
-                critic_loss, actor_loss = self.follow_agent.train_step(batch)
+                critic_loss, actor_loss = train_on_batch(
+                    self.follow_buffer,
+                    fp.batch_size,
+                    self.rng,
+                    beta,
+                    self.follow_agent.train_step,
+                )
                 self._record_loss("critic_loss_F", critic_loss)
                 self._record_loss("actor_loss_F", actor_loss)
         if t % self.lane_decision_interval:
@@ -295,9 +307,16 @@ class PAH(CAVAlgorithm):
             and tl % lp.train_freq == 0
             and len(self.lane_buffer)
         ):
+            beta = self.lane_beta(tl)
             for _ in range(lp.gradient_steps):
-                batch = self.lane_buffer.sample(lp.batch_size, self.rng)
-                self._record_loss("loss_L", self.lane_agent.train_step(batch))
+                (loss,) = train_on_batch(
+                    self.lane_buffer,
+                    lp.batch_size,
+                    self.rng,
+                    beta,
+                    self.lane_agent.train_step,
+                )
+                self._record_loss("loss_L", loss)
 
     def _exploration(self) -> dict[str, float]:
         return {

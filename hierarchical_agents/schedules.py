@@ -1,4 +1,4 @@
-"""Exploration schedules (§IV-B, eq. "explore")."""
+"""Exploration schedules (§IV-B, eq. "explore") and the replay's β schedule."""
 
 from __future__ import annotations
 
@@ -40,3 +40,29 @@ class ExponentialSchedule:
             return self.end
         rate = math.log(self.start / self.end) / self.duration
         return self.start * math.exp(-rate * max(t, 0))
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """Linear change from ``start`` to ``end`` over ``duration`` steps.
+
+    Used for the importance-sampling exponent β of prioritised replay.
+
+    Attributes:
+        start: value at t = 0.
+        end: value from t = T on.
+        duration: T [steps of the dimension that owns the schedule].
+    """
+
+    start: float
+    end: float
+    duration: int
+
+    def __post_init__(self) -> None:
+        if self.duration < 1:
+            raise ValueError(f"duration must be >= 1, got {self.duration}")
+
+    def __call__(self, t: int) -> float:
+        """Value at step ``t`` (t >= 0)."""
+        fraction = min(max(t, 0) / self.duration, 1.0)
+        return self.start + fraction * (self.end - self.start)

@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 from fake_ramp_env import FakeRampEnv
 
-from hierarchical_agents.buffers import GraphReplayBuffer, StepWriter
+from hierarchical_agents.buffers import (
+    GraphReplayBuffer,
+    PrioritizedGraphReplayBuffer,
+    StepWriter,
+    replay_buffer,
+)
 
 
 def test_buffer__per_slot_next_snapshots_and_only_cav_rows() -> None:
@@ -64,3 +69,55 @@ def test_step_writer__completes_a_step_with_the_next_snapshot() -> None:
     assert len(buf) == 0
     j = writer.observe(obs)
     assert len(buf) == 1 and buf.next_index[i, 0] == j
+
+
+def _prioritised(size: int = 8, alpha: float = 1.0) -> tuple:
+    env = FakeRampEnv()
+    buf = replay_buffer(size, env.observation_space, "L", True, alpha)
+    obs, _ = env.reset(seed=0)
+    return buf, obs
+
+
+def test_replay_buffer__alpha_zero_is_the_uniform_buffer() -> None:
+    env = FakeRampEnv()
+    uniform = replay_buffer(8, env.observation_space, "L", True, 0.0)
+    assert type(uniform) is GraphReplayBuffer
+    with pytest.raises(ValueError, match="alpha"):
+        replay_buffer(8, env.observation_space, "L", True, -0.5)
+
+
+def test_prioritised_buffer__draws_follow_td_errors_and_weights_correct_them() -> None:
+    buf, obs = _prioritised()
+    assert isinstance(buf, PrioritizedGraphReplayBuffer)
+    a, b = buf.add_observation(obs), buf.add_observation(obs)
+    buf.add_transitions(a, np.array([True, True]), [0, 1], [0, 0], [0, 0], b)
+    rng = np.random.default_rng(0)
+    first = buf.sample(64, rng)
+    np.testing.assert_array_equal(first.weights.numpy(), 1.0)  # all at max priority
+    # Slot 1 gets a TD error 9× slot 0's: drawn ≈ 9× as often, weighted 1/9.
+    buf.update_priorities(np.array([a * 2, a * 2 + 1]), np.array([1.0, 9.0]))
+    s = buf.sample(1000, rng, beta=1.0)
+    share = float((s.slots == 1).float().mean())
+    assert share == pytest.approx(0.9, abs=0.03)
+    w = s.weights.numpy()
+    assert w.max() == 1.0
+    np.testing.assert_allclose(w[s.slots.numpy() == 1], (9.001 / 1.001) ** -1.0)
+    assert buf.max_priority == pytest.approx(9.001)
+    with pytest.raises(ValueError, match="beta"):
+        buf.sample(4, rng, beta=1.5)
+
+
+def test_prioritised_buffer__overwritten_snapshots_are_never_drawn() -> None:
+    buf, obs = _prioritised(size=2)
+    i = buf.add_observation(obs)
+    j = buf.add_observation(obs)
+    buf.add_transitions(i, np.array([True, False]), [1, 0], [1, 0], [0, 0], j)
+    buf.add_transitions(j, np.array([False, True]), [0, 2], [0, 2], [0, 0], i)
+    drawn = buf.sample(16, np.random.default_rng(0))
+    buf.add_observation(obs)  # wraps over snapshot i
+    assert set(buf.sample(64, np.random.default_rng(1)).slots.tolist()) == {1}
+    buf.update_priorities(drawn.indices, np.full(16, 5.0))  # stale draw of i
+    assert buf.priorities.get(np.array([i * 2])) == 0.0
+    buf.add_observation(obs)  # wraps over j: nothing left
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(4, np.random.default_rng(0))

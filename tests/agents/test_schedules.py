@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from hierarchical_agents import ExponentialSchedule
+from hierarchical_agents.schedules import LinearSchedule
 
 
 @pytest.mark.parametrize(
@@ -25,3 +26,12 @@ def test_schedule__start_end_and_monotone(start, end, T) -> None:
 def test_schedule__bad_arguments_raise(start, end, T) -> None:
     with pytest.raises(ValueError):
         ExponentialSchedule(start, end, T)
+
+
+def test_linear_schedule__rises_to_its_end_and_stays() -> None:
+    beta = LinearSchedule(0.4, 1.0, 100)
+    assert beta(0) == pytest.approx(0.4)
+    assert beta(50) == pytest.approx(0.7)
+    assert beta(100) == beta(10_000) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="duration"):
+        LinearSchedule(0.4, 1.0, 0)

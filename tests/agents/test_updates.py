@@ -123,3 +123,36 @@ def test_train_step__moves_the_targets_by_tau_after_every_update() -> None:
         ddpg.train_step(_one_sample_batch(env, torch.tensor([0.2])))
         _assert_polyak(ddpg.actor_target, old_actor, ddpg.actor, tau)
         _assert_polyak(ddpg.critic_target, old_critic, ddpg.critic, tau)
+
+
+def _two_sample_batch(env: FakeRampEnv, weights: list[float] | None):
+    one = _one_sample_batch(env, torch.tensor([1]))
+    two = {k: torch.cat([v, v]) for k, v in one.observations.items()}
+    return GraphReplaySamples(
+        observations=two,
+        slots=torch.tensor([0, 1]),
+        actions=torch.tensor([1, 2]),
+        next_observations=two,
+        rewards=torch.tensor([1.0, -3.0]),
+        dones=torch.tensor([0.0, 1.0]),
+        weights=None if weights is None else torch.tensor(weights),
+        indices=None if weights is None else np.array([0, 1]),
+    )
+
+
+def test_train_step__weights_each_td_error_by_its_importance_weight() -> None:
+    env = FakeRampEnv()
+    losses = {}
+    for weights in (None, [1.0, 1.0], [1.0, 0.25]):
+        torch.manual_seed(0)
+        dqn = GDDQN(
+            env.observation_space, 3, MLPExtractor, {"dimension": "L", **SMALL_NETS},
+            [32], 1e-2, 0.9, 0.1,
+        )  # fmt: skip
+        losses[str(weights)], td = dqn.train_step(_two_sample_batch(env, weights))
+    squared = td**2
+    assert losses["None"] == losses["[1.0, 1.0]"]
+    np.testing.assert_allclose(losses["None"], squared.mean(), rtol=1e-5)
+    np.testing.assert_allclose(
+        losses["[1.0, 0.25]"], (squared * [1.0, 0.25]).mean(), rtol=1e-5
+    )
