@@ -467,11 +467,31 @@ class CAVAlgorithm(ABC):
         Reads the gzip files of this version and the plain pickles of 0.2.
         The buffers sample onto this model's device, whichever device the
         model that saved them had.
+
+        Raises:
+            ValueError: if the saved buffers are not the ones this model's
+                settings build (other names, kind, capacity, priority
+                exponent or shapes): training would go on with replay the
+                settings do not describe.
         """
         with open(path, "rb") as f:
             compressed = f.read(2) == b"\x1f\x8b"  # gzip's magic number
         with (gzip.open if compressed else open)(path, "rb") as f:
             buffers = pickle.load(f)
+        current = self._replay_buffers()
+        if set(buffers) != set(current):
+            raise ValueError(
+                f"{path} holds replay buffers {sorted(buffers)}, this "
+                f"{type(self).__name__} has {sorted(current)}"
+            )
+        for name, buffer in buffers.items():
+            saved, wanted = buffer.layout(), current[name].layout()
+            if saved != wanted:
+                raise ValueError(
+                    f"{path}: the saved {name!r} replay buffer is {saved}, this "
+                    f"model's settings build {wanted}; load it into a model "
+                    "with the settings that saved it"
+                )
         for buffer in buffers.values():
             buffer.device = self.device
         self._set_replay_buffers(buffers)

@@ -106,6 +106,17 @@ class GraphReplayBuffer:
         "next_index",
     )  # fmt: skip
 
+    def layout(self) -> dict[str, Any]:
+        """What a saved buffer must share with a model's to replace it."""
+        return {
+            "kind": type(self).__name__,
+            "buffer_size": self.buffer_size,
+            "dimension": self.dimension,
+            "nodes": self.nodes.shape[1:],
+            "adj": self.adj.shape[1:],
+            "actions": self.actions.dtype.name,
+        }
+
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the filled snapshots only (the arrays are preallocated)."""
         state = self.__dict__.copy()
@@ -266,6 +277,14 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         self.priority_offset = priority_offset
         self.priorities = SumTree(buffer_size * self.n_cavs)
         self.max_priority = 1.0
+
+    def layout(self) -> dict[str, Any]:
+        """As ``GraphReplayBuffer.layout``, with the priority settings."""
+        return {
+            **super().layout(),
+            "alpha": self.alpha,
+            "priority_offset": self.priority_offset,
+        }
 
     def add_observation(self, obs: dict[str, np.ndarray]) -> int:
         """Store a snapshot; the overwritten one's transitions get priority 0."""

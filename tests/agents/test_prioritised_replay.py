@@ -42,6 +42,26 @@ def test_pah__trains_on_prioritised_buffers_and_resumes_them(tmp_path) -> None:
     assert resumed.num_timesteps == 360
 
 
+def test_pah__refuses_replay_saved_under_other_settings(tmp_path) -> None:
+    prioritised = _prioritised_pah()
+    prioritised.learn(60, progress_bar=False)
+    prioritised.save_replay_buffer(tmp_path / "prioritised.pkl")
+    uniform = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **fast_pah_kwargs())
+    with pytest.raises(ValueError, match="PrioritizedGraphReplayBuffer"):
+        uniform.load_replay_buffer(tmp_path / "prioritised.pkl")
+    uniform.save_replay_buffer(tmp_path / "uniform.pkl")
+    kwargs = fast_pah_kwargs()
+    kwargs["lane"]["buffer_size"] = 1234
+    larger = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
+    with pytest.raises(ValueError, match="buffer_size"):
+        larger.load_replay_buffer(tmp_path / "uniform.pkl")
+    d3qn = ha.make_algorithm(
+        "D3QN", FakeRampEnv(), seed=0, features_extractor_kwargs=SMALL_NETS
+    )
+    with pytest.raises(ValueError, match="holds replay buffers"):
+        d3qn.load_replay_buffer(tmp_path / "uniform.pkl")
+
+
 def test_pah__uniform_replay_stays_the_default() -> None:
     model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
     for buffer in (model.lane_buffer, model.follow_buffer):
