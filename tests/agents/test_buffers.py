@@ -121,3 +121,34 @@ def test_prioritised_buffer__overwritten_snapshots_are_never_drawn() -> None:
     buf.add_observation(obs)  # wraps over j: nothing left
     with pytest.raises(ValueError, match="empty"):
         buf.sample(4, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.6])
+def test_buffer__capacity_does_not_change_draws_before_it_wraps(alpha: float) -> None:
+    # A larger buffer draws the same transitions as a smaller one that has not
+    # wrapped (the prioritised tree gains only empty leaves), so runs that
+    # never fill their buffers do not depend on its size.
+    env = FakeRampEnv()
+    obs, _ = env.reset(seed=0)
+    draws = []
+    for size in (16, 1000):
+        buf = replay_buffer(size, env.observation_space, "F", False, alpha)
+        data = np.random.default_rng(7)
+        rng = np.random.default_rng(3)
+        for i in range(12):
+            buf.add_observation(obs)
+            if i:
+                slots = data.random(2) < 0.8
+                buf.add_transitions(
+                    i - 1, slots, data.random(2), data.random(2), [0, 0], i
+                )
+        s = buf.sample(64, rng)
+        if alpha:
+            buf.update_priorities(s.indices, data.random(64) * 10)
+        draws.append(buf.sample(64, rng))
+    small, large = draws
+    np.testing.assert_array_equal(small.slots, large.slots)
+    np.testing.assert_array_equal(small.rewards, large.rewards)
+    if alpha:
+        np.testing.assert_array_equal(small.indices, large.indices)
+        np.testing.assert_array_equal(small.weights, large.weights)
