@@ -53,7 +53,7 @@ def test_pah__refuses_replay_saved_under_other_settings(tmp_path) -> None:
     kwargs = fast_pah_kwargs()
     kwargs["lane"]["buffer_size"] = 1234
     larger = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
-    with pytest.raises(ValueError, match="buffer_size"):
+    with pytest.raises(ValueError, match="'buffer_size': 1234"):
         larger.load_replay_buffer(tmp_path / "uniform.pkl")
     d3qn = ha.make_algorithm(
         "D3QN", FakeRampEnv(), seed=0, features_extractor_kwargs=SMALL_NETS
