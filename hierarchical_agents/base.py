@@ -19,7 +19,7 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -62,6 +62,11 @@ class CAVAlgorithm(ABC):
         observation_space: used when ``env`` is None.
         action_space: used when ``env`` is None.
     """
+
+    #: The constructor's hyperparameter groups: argument name -> dataclass
+    #: (e.g. PAH's ``lane``); each argument takes the dataclass or a mapping of
+    #: some of its fields, the rest at their defaults.
+    HYPERPARAMS: ClassVar[dict[str, type]] = {}
 
     def __init__(
         self,

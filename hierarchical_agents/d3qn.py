@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -40,6 +40,8 @@ class D3QN(CAVAlgorithm):
         **kwargs: ``CAVAlgorithm`` arguments (seed, device, verbose, ...).
     """
 
+    HYPERPARAMS: ClassVar[dict[str, type]] = {"dqn": DQNHyperparams}
+
     def __init__(
         self,
         env: gym.Env | None,
@@ -54,7 +56,7 @@ class D3QN(CAVAlgorithm):
         self.accelerations = np.clip(
             np.asarray(accelerations, dtype=np.float32), self.a_dec, self.a_acc
         )
-        self.dqn_params = from_mapping(DQNHyperparams, dqn)
+        self.dqn_params: DQNHyperparams = from_mapping(self.HYPERPARAMS["dqn"], dqn)
         extractor_kwargs = shared_extractor_kwargs(features_extractor_kwargs)
         self._params.update(
             accelerations=tuple(float(a) for a in accelerations),

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -72,6 +72,11 @@ class PAH(CAVAlgorithm):
         **kwargs: ``CAVAlgorithm`` arguments (seed, device, verbose, ...).
     """
 
+    HYPERPARAMS: ClassVar[dict[str, type]] = {
+        "lane": DQNHyperparams,
+        "follow": DDPGHyperparams,
+    }
+
     def __init__(
         self,
         env: gym.Env | None,
@@ -82,8 +87,10 @@ class PAH(CAVAlgorithm):
         **kwargs: Any,
     ) -> None:
         super().__init__(env, **kwargs)
-        self.lane_params = from_mapping(DQNHyperparams, lane)
-        self.follow_params = from_mapping(DDPGHyperparams, follow)
+        self.lane_params: DQNHyperparams = from_mapping(self.HYPERPARAMS["lane"], lane)
+        self.follow_params: DDPGHyperparams = from_mapping(
+            self.HYPERPARAMS["follow"], follow
+        )
         extractor_kwargs = shared_extractor_kwargs(features_extractor_kwargs)
         self._params.update(
             features_extractor_class=features_extractor_class,

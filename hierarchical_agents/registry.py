@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +20,7 @@ from hierarchical_agents.extractors import (
     MLMGATExtractor,
     MLPExtractor,
 )
+from hierarchical_agents.hyperparams import from_mapping
 from hierarchical_agents.pah import PAH
 
 
@@ -64,6 +68,46 @@ def algorithm_spec(name: str) -> AlgorithmSpec:
 def algorithm_env_config(name: str) -> dict[str, Any]:
     """The env config entries that algorithm ``name`` needs (``{"graph": ...}``)."""
     return {"graph": algorithm_spec(name).graph}
+
+
+def constructor_arguments(algorithm_class: type[CAVAlgorithm]) -> set[str]:
+    """The keyword arguments ``algorithm_class`` takes (besides ``env``)."""
+    names = set()
+    for cls in algorithm_class.__mro__:
+        if "__init__" in vars(cls) and cls is not object:
+            for param in inspect.signature(cls.__init__).parameters.values():
+                if param.kind is param.POSITIONAL_OR_KEYWORD or (
+                    param.kind is param.KEYWORD_ONLY
+                ):
+                    names.add(param.name)
+    return names - {"self", "env"}
+
+
+def resolved_overrides(name: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``overrides`` of algorithm ``name`` with its hyperparameters filled in.
+
+    Each hyperparameter group of the algorithm's class (``HYPERPARAMS``: PAH's
+    ``lane`` and ``follow``, D3QN's ``dqn``) becomes the complete dict of its
+    dataclass, defaults included, so that a record of it changes when a
+    default does; the other constructor arguments stay as given.
+
+    Raises:
+        ValueError: for an unknown name, an argument the algorithm's class does
+            not take (e.g. ``lane`` for D3QN) or an unknown hyperparameter key.
+    """
+    algorithm_class = algorithm_spec(name).algorithm_class
+    unknown = sorted(set(overrides) - constructor_arguments(algorithm_class))
+    if unknown:
+        raise ValueError(
+            f"{name} ({algorithm_class.__name__}) takes no argument {unknown}; "
+            f"its hyperparameter groups: {sorted(algorithm_class.HYPERPARAMS)}"
+        )
+    groups = algorithm_class.HYPERPARAMS
+    resolved = dict(overrides)
+    for group, params_class in groups.items():
+        params = from_mapping(params_class, overrides.get(group))
+        resolved[group] = dataclasses.asdict(params)
+    return resolved
 
 
 def make_algorithm(

@@ -55,7 +55,8 @@ def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    return out, _run(out, "--set", "D3QN:dqn.batch_size=0")
+    # D3QN fails as it starts: no acceleration to choose from
+    return out, _run(out, "--set", "D3QN:accelerations=()")
 
 
 def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
@@ -120,7 +121,7 @@ def test_failing_cell__is_reported_while_the_others_finish(first_run):
     out, proc = first_run
     assert proc.returncode == 1
     assert "FAILED D3QN seed 0" in proc.stderr
-    assert "batch_size" in proc.stderr
+    assert "accelerations must hold at least one value" in proc.stderr
     assert (out / "cells" / "D3QN" / "seed_0" / "error.txt").exists()
     for name in ("PAH-DNN", "PAH-MLGAT"):
         assert (out / "cells" / name / "seed_0" / "result.json").exists()
@@ -267,6 +268,62 @@ def test_validation_settings__recorded_only_when_on():
     assert (on["validate_every"], on["validate_episodes"]) == (5, 10)
     with pytest.raises(ValueError, match="validate_every"):
         dataclasses.replace(spec, validate_every=-1)
+
+
+def test_cell_settings__record_the_learner_hyperparameters_resolved():
+    from hierarchical_agents.benchmark.cell import CellSpec, cell_settings
+    from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
+
+    spec = CellSpec("PAH-DNN", 0, "out", 3, 1, 1, overrides={"lane": {"gamma": 0.9}})
+    overrides = cell_settings(spec)["overrides"]
+    assert set(overrides) == {"lane", "follow"}
+    assert overrides["lane"]["gamma"] == 0.9  # as given ...
+    assert overrides["lane"]["buffer_size"] == DQNHyperparams().buffer_size  # ...
+    assert overrides["follow"]["tau"] == DDPGHyperparams().tau  # and the defaults
+    flat = cell_settings(dataclasses.replace(spec, algorithm="D3QN", overrides={}))
+    assert flat["overrides"]["dqn"]["batch_size"] == DQNHyperparams().batch_size
+    with pytest.raises(ValueError, match="unknown DQNHyperparams keys"):
+        cell_settings(dataclasses.replace(spec, overrides={"lane": {"gama": 0.9}}))
+
+
+def test_settings_conflict__when_a_hyperparameter_default_changes(
+    tmp_path, monkeypatch
+):
+    from hierarchical_agents.benchmark.cell import (
+        CellSpec,
+        settings_conflict,
+        write_settings,
+    )
+    from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
+    from hierarchical_agents.pah import PAH
+
+    spec = CellSpec("PAH-DNN", 0, str(tmp_path), 3, 1, 1)
+    write_settings(spec)
+    (spec.folder / "checkpoint.zip").write_bytes(b"")  # something to resume
+    assert settings_conflict(spec) is None
+
+    @dataclasses.dataclass(frozen=True)
+    class LargerBuffer(DQNHyperparams):
+        buffer_size: int = 200_000
+
+    monkeypatch.setattr(
+        PAH, "HYPERPARAMS", {"lane": LargerBuffer, "follow": DDPGHyperparams}
+    )
+    conflict = settings_conflict(spec)  # the same command, a new default
+    assert conflict is not None and "'buffer_size': 200000" in conflict
+
+
+def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):
+    proc = _run(tmp_path, "--set", "PAH-DNN:lane.bufer_size=5")
+    assert proc.returncode == 2
+    assert "unknown DQNHyperparams keys ['bufer_size']" in proc.stderr
+    proc = _run(tmp_path, "--set", "lane.buffer_size=5")  # D3QN's group is dqn
+    assert proc.returncode == 2
+    assert "D3QN (D3QN) takes no argument ['lane']" in proc.stderr
+    proc = _run(tmp_path, "--set", "D3QN:dqn.batch_size=0")  # a value out of range
+    assert proc.returncode == 2
+    assert "DQNHyperparams.batch_size must be >= 1, got 0" in proc.stderr
+    assert not (tmp_path / "cells").exists()
 
 
 def test_train_env__applies_to_training_only(tmp_path):

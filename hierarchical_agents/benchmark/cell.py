@@ -80,6 +80,7 @@ from hierarchical_agents.registry import (
     algorithm_env_config,
     load_algorithm,
     make_algorithm,
+    resolved_overrides,
 )
 from mixed_autonomy_env import MixedAutonomyRampEnv, __version__, make_config
 from mixed_autonomy_env.scripted import ScriptedPolicy
@@ -162,7 +163,10 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
     The env config is recorded resolved (every field of ``RampConfig``, its
     defaults filled in), so that a change of an env default between two runs
     counts as a change of settings, and two spellings of one config match. The
-    constructor overrides are recorded as given. The checkpoint period and the
+    constructor overrides are recorded with the learner hyperparameters
+    resolved the same way (:func:`resolved_overrides`), so a folder run before
+    a Table III default changed no longer matches; the other constructor
+    arguments are recorded as given. The checkpoint period and the
     output folder are left out: they change where and how often a cell saves,
     not what it learns. The validation settings are recorded only when
     validation is on (they decide which model is tested), and the training
@@ -174,7 +178,11 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
         "seed": spec.seed,
         "train_episodes": spec.train_episodes,
         "test_episodes": spec.test_episodes,
-        "overrides": spec.overrides,
+        "overrides": (
+            spec.overrides
+            if spec.algorithm == RULE_BASED
+            else resolved_overrides(spec.algorithm, spec.overrides)
+        ),
         "env_config": asdict(make_config(cell_env_config(spec))),
     }
     if spec.train_env_config:

@@ -25,6 +25,7 @@ from tqdm.auto import tqdm
 from hierarchical_agents.benchmark.backends import BACKENDS, default_workers, runner
 from hierarchical_agents.benchmark.cell import (
     CellSpec,
+    cell_settings,
     check_train_env,
     settings_conflict,
 )
@@ -251,6 +252,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
     try:
         specs, out = build_specs(args)
         for spec in specs:
+            cell_settings(spec)  # raises on an unknown hyperparameter key
             check_train_env(spec)
         run = runner(args.backend, args.workers, args.address)
     except ValueError as err:
