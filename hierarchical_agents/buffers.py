@@ -43,8 +43,9 @@ class GraphReplaySamples(NamedTuple):
         dones: [B] float, 1 where the slot's outcome is final (no bootstrap).
         weights: [B] float importance-sampling weights of a prioritised draw
             (largest 1), or None for a uniform draw.
-        indices: [B] int64 flat (snapshot · M + slot) indices of a prioritised
-            draw, for ``update_priorities``; None for a uniform draw.
+        indices: [B] int64 flat (snapshot · M + slot) indices of a draw from
+            a prioritised buffer (by priority or uniform), for
+            ``update_priorities``; None for a ``GraphReplayBuffer`` draw.
     """
 
     observations: dict[str, Tensor]
@@ -181,7 +182,11 @@ class GraphReplayBuffer:
         self.next_index[index, slots] = nxt[slots]
 
     def sample(
-        self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
+        self,
+        batch_size: int,
+        rng: np.random.Generator,
+        beta: float = 1.0,
+        uniform: bool = False,
     ) -> GraphReplaySamples:
         """Draw ``batch_size`` transitions uniformly (with replacement).
 
@@ -190,19 +195,34 @@ class GraphReplayBuffer:
             rng: the learner's generator.
             beta: importance-sampling exponent of a prioritised buffer; a
                 uniform draw needs no weights (``weights`` is None).
+            uniform: used by a prioritised buffer; this one always draws
+                uniformly.
 
         Raises:
             ValueError: if the buffer holds no transition.
         """
+        return self._samples(self._uniform_pick(batch_size, rng))
+
+    def _uniform_pick(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """Flat indices of ``batch_size`` transitions drawn uniformly."""
         flat = self._valid_indices()
         if flat.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        return self._samples(flat[rng.integers(0, flat.size, size=batch_size)])
+        return flat[rng.integers(0, flat.size, size=batch_size)]
 
     def _samples(
-        self, pick: np.ndarray, weights: np.ndarray | None = None
+        self,
+        pick: np.ndarray,
+        weights: np.ndarray | None = None,
+        tracked: bool = False,
     ) -> GraphReplaySamples:
-        """The transitions at flat indices ``pick``."""
+        """The transitions at flat indices ``pick``.
+
+        Args:
+            pick: flat (snapshot · M + slot) indices.
+            weights: importance-sampling weights (None: a plain mean).
+            tracked: return ``pick`` as ``indices``, for priority updates.
+        """
         idx, slots = np.divmod(pick, self.n_cavs)
         nxt = self.next_index[idx, slots]
         prioritised = weights is not None
@@ -214,7 +234,7 @@ class GraphReplayBuffer:
             rewards=self._tensor(self.rewards[idx, slots]),
             dones=self._tensor(self.dones[idx, slots]),
             weights=self._tensor(weights.astype(np.float32)) if prioritised else None,
-            indices=pick if prioritised else None,
+            indices=pick if tracked else None,
         )
 
     def _valid_indices(self) -> np.ndarray:
@@ -307,7 +327,11 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         self.priorities.set(self._flat(index, new), self.max_priority)
 
     def sample(
-        self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
+        self,
+        batch_size: int,
+        rng: np.random.Generator,
+        beta: float = 1.0,
+        uniform: bool = False,
     ) -> GraphReplaySamples:
         """Draw ``batch_size`` transitions, one per equal slice of the priority.
 
@@ -315,12 +339,18 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
             batch_size: transitions to draw.
             rng: the learner's generator.
             beta: importance-sampling exponent β ∈ [0, 1] (1: full correction).
+            uniform: draw uniformly instead, as ``GraphReplayBuffer`` does (the
+                same draws from the same generator, no weights), still
+                returning the indices so that the TD errors update the
+                priorities.
 
         Raises:
             ValueError: if the buffer holds no transition or β is out of range.
         """
         if not 0.0 <= beta <= 1.0:
             raise ValueError(f"beta must be in [0, 1], got {beta}")
+        if uniform:
+            return self._samples(self._uniform_pick(batch_size, rng), tracked=True)
         total = self.priorities.total
         if total <= 0.0:
             raise ValueError("cannot sample from an empty replay buffer")
@@ -328,7 +358,7 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         pick = self.priorities.find(mass)
         priority = self.priorities.get(pick)
         weights = (priority / priority.min()) ** -beta
-        return self._samples(pick, weights)
+        return self._samples(pick, weights, tracked=True)
 
     def update_priorities(self, indices: np.ndarray, td_errors: np.ndarray) -> None:
         """Set the priorities of drawn transitions from their new TD errors.
@@ -373,6 +403,7 @@ def train_on_batch(
     rng: np.random.Generator,
     beta: float,
     train_step: Callable[[GraphReplaySamples], tuple[Any, ...]],
+    uniform: bool = False,
 ) -> tuple[Any, ...]:
     """Draw a batch, take ``train_step`` on it, feed its TD errors back.
 
@@ -382,11 +413,13 @@ def train_on_batch(
         rng: the learner's generator.
         beta: importance-sampling exponent (used by a prioritised buffer).
         train_step: returns (losses ..., |δ| [B] numpy array).
+        uniform: a prioritised buffer draws uniformly (its priorities still
+            follow the TD errors).
 
     Returns:
         ``train_step``'s losses, without the TD errors.
     """
-    batch = buffer.sample(batch_size, rng, beta)
+    batch = buffer.sample(batch_size, rng, beta, uniform=uniform)
     *losses, td_errors = train_step(batch)
     if batch.indices is not None:
         assert isinstance(buffer, PrioritizedGraphReplayBuffer)

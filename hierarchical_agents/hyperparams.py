@@ -66,6 +66,9 @@ class DQNHyperparams:
             samples uniformly: α = 0, the default).
         priority_weight_initial: β_0 of the importance-sampling weights,
             raised linearly to 1 over ``exploration_steps`` (used for α > 0).
+        priority_after_exploration: with α > 0, draw uniformly until the ε
+            schedule ends (``exploration_steps``) and by priority from then on;
+            the priorities are kept up to date from the first draw.
     """
 
     learning_rate: float = 7.5e-4
@@ -84,6 +87,7 @@ class DQNHyperparams:
     td_loss: str = "mse"
     priority_exponent: float = 0.0
     priority_weight_initial: float = 0.4
+    priority_after_exploration: bool = False
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
@@ -122,6 +126,9 @@ class DDPGHyperparams:
             samples uniformly: α = 0, the default).
         priority_weight_initial: β_0 of the importance-sampling weights,
             raised linearly to 1 over ``noise_steps`` (used for α > 0).
+        priority_after_exploration: with α > 0, draw uniformly until the σ
+            schedule ends (``noise_steps``) and by priority from then on; the
+            priorities are kept up to date from the first draw.
     """
 
     actor_learning_rate: float = 2.5e-5
@@ -141,6 +148,7 @@ class DDPGHyperparams:
     critic_features_dim: int = 128
     priority_exponent: float = 0.0
     priority_weight_initial: float = 0.4
+    priority_after_exploration: bool = False
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
@@ -165,4 +173,9 @@ def _check_priorities(obj: DQNHyperparams | DDPGHyperparams) -> None:
         raise ValueError(
             f"{name}.priority_weight_initial must be in [0, 1], "
             f"got {obj.priority_weight_initial}"
+        )
+    if obj.priority_after_exploration and obj.priority_exponent == 0:
+        raise ValueError(
+            f"{name}.priority_after_exploration needs priority_exponent > 0 "
+            "(α = 0 draws uniformly throughout)"
         )

@@ -296,6 +296,7 @@ class PAH(CAVAlgorithm):
             and len(self.follow_buffer)
         ):
             beta = self.follow_beta(t)
+            uniform = fp.priority_after_exploration and t < fp.noise_steps
             for _ in range(fp.gradient_steps):
                 critic_loss, actor_loss = train_on_batch(
                     self.follow_buffer,
@@ -303,6 +304,7 @@ class PAH(CAVAlgorithm):
                     self.rng,
                     beta,
                     self.follow_agent.train_step,
+                    uniform,
                 )
                 self._record_loss("critic_loss_F", critic_loss)
                 self._record_loss("actor_loss_F", actor_loss)
@@ -315,6 +317,7 @@ class PAH(CAVAlgorithm):
             and len(self.lane_buffer)
         ):
             beta = self.lane_beta(tl)
+            uniform = lp.priority_after_exploration and tl < lp.exploration_steps
             for _ in range(lp.gradient_steps):
                 (loss,) = train_on_batch(
                     self.lane_buffer,
@@ -322,6 +325,7 @@ class PAH(CAVAlgorithm):
                     self.rng,
                     beta,
                     self.lane_agent.train_step,
+                    uniform,
                 )
                 self._record_loss("loss_L", loss)
 

@@ -152,3 +152,31 @@ def test_buffer__capacity_does_not_change_draws_before_it_wraps(alpha: float) ->
     if alpha:
         np.testing.assert_array_equal(small.indices, large.indices)
         np.testing.assert_array_equal(small.weights, large.weights)
+
+
+def test_prioritised_buffer__uniform_draws_match_the_uniform_buffer() -> None:
+    # The uniform phase of ``priority_after_exploration``: the same draws as
+    # the uniform buffer from the same generator, no weights, but the indices
+    # to update the priorities with.
+    env = FakeRampEnv()
+    obs, _ = env.reset(seed=0)
+    draws = []
+    for alpha in (0.0, 0.6):
+        buf = replay_buffer(16, env.observation_space, "L", True, alpha)
+        data = np.random.default_rng(7)
+        for i in range(12):
+            buf.add_observation(obs)
+            if i:
+                slots = data.random(2) < 0.8
+                buf.add_transitions(i - 1, slots, [1, 2], data.random(2), [0, 0], i)
+        draws.append(buf.sample(64, np.random.default_rng(3), uniform=True))
+        if alpha:
+            before = buf.priorities.get(draws[-1].indices).copy()
+            buf.update_priorities(draws[-1].indices, np.full(64, 4.0))
+            assert np.all(before == 1.0)
+            assert np.all(buf.priorities.get(draws[-1].indices) == (4.001) ** 0.6)
+    plain, tracked = draws
+    np.testing.assert_array_equal(plain.slots, tracked.slots)
+    np.testing.assert_array_equal(plain.rewards, tracked.rewards)
+    assert plain.weights is None and tracked.weights is None
+    assert plain.indices is None and tracked.indices is not None

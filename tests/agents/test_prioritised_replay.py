@@ -68,17 +68,71 @@ def test_pah__uniform_replay_stays_the_default() -> None:
         assert type(buffer) is ha.buffers.GraphReplayBuffer
 
 
-def test_d3qn__trains_on_a_prioritised_buffer() -> None:
+@pytest.mark.parametrize("after_exploration", [False, True])
+def test_d3qn__trains_on_a_prioritised_buffer(after_exploration: bool) -> None:
+    dqn = {"priority_exponent": 0.5, "learning_starts": 20, "train_freq": 10}
+    dqn.update(priority_after_exploration=after_exploration, exploration_steps=100)
     model = ha.make_algorithm(
-        "D3QN",
-        FakeRampEnv(),
-        seed=0,
-        features_extractor_kwargs=SMALL_NETS,
-        dqn={"priority_exponent": 0.5, "learning_starts": 20, "train_freq": 10},
+        "D3QN", FakeRampEnv(), seed=0, features_extractor_kwargs=SMALL_NETS, dqn=dqn
     )
     model.learn(200, progress_bar=False)
     assert isinstance(model.buffer, PrioritizedGraphReplayBuffer)
     assert _updated(model.buffer)
+
+
+def test_pah__priority_after_exploration_draws_uniformly_until_the_schedules_end(
+    monkeypatch,
+) -> None:
+    kwargs = fast_pah_kwargs()
+    for group in ("lane", "follow"):
+        kwargs[group].update(priority_exponent=0.6, priority_after_exploration=True)
+    model = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
+    draws: list[tuple[str, int, bool]] = []
+    for name in ("lane_buffer", "follow_buffer"):
+        buffer = getattr(model, name)
+        sample = buffer.sample
+
+        def recorded(*args, _name=name, _sample=sample, **kw):
+            step = model.lane_steps if _name == "lane_buffer" else model.num_timesteps
+            draws.append((_name, step, kw["uniform"]))
+            return _sample(*args, **kw)
+
+        monkeypatch.setattr(buffer, "sample", recorded)
+    model.learn(1800, progress_bar=False)
+    ends = {
+        "lane_buffer": model.lane_params.exploration_steps,
+        "follow_buffer": model.follow_params.noise_steps,
+    }
+    for name, end in ends.items():
+        steps = [(t, uniform) for n, t, uniform in draws if n == name]
+        assert any(t < end for t, _ in steps) and any(t >= end for t, _ in steps)
+        assert all(uniform == (t < end) for t, uniform in steps)
+        assert _updated(getattr(model, name))  # priorities tracked throughout
+
+
+def test_pah__priority_after_exploration_trains_as_uniform_replay_until_then() -> None:
+    params = []
+    for after in (False, True):
+        kwargs = fast_pah_kwargs()
+        if after:
+            for group in ("lane", "follow"):
+                kwargs[group].update(
+                    priority_exponent=0.6, priority_after_exploration=True
+                )
+        model = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
+        model.learn(200, progress_bar=False)  # before either schedule ends
+        assert model.lane_steps < model.lane_params.exploration_steps
+        params.append(
+            {
+                **{f"L.{k}": v for k, v in model.lane_agent.q_net.state_dict().items()},
+                **{
+                    f"F.{k}": v
+                    for k, v in model.follow_agent.critic.state_dict().items()
+                },
+            }
+        )
+    for key, value in params[0].items():
+        np.testing.assert_array_equal(value.numpy(), params[1][key].numpy())
 
 
 @pytest.mark.parametrize(
@@ -96,3 +150,10 @@ def test_hyperparams__bad_priority_settings_raise(field, value, match) -> None:
     for cls in (ha.DQNHyperparams, ha.DDPGHyperparams):
         with pytest.raises(ValueError, match=match):
             cls(**{field: value})
+
+
+def test_hyperparams__priority_after_exploration_needs_an_exponent() -> None:
+    for cls in (ha.DQNHyperparams, ha.DDPGHyperparams):
+        with pytest.raises(ValueError, match="needs priority_exponent > 0"):
+            cls(priority_after_exploration=True)
+        assert cls(priority_exponent=0.6, priority_after_exploration=True)
