@@ -131,7 +131,7 @@ class D3QN(CAVAlgorithm):
         t, p = self.num_timesteps, self.dqn_params
         if t >= p.learning_starts and t % p.train_freq == 0 and len(self.buffer):
             beta = self.beta(t)
-            uniform = p.priority_after_exploration and t < p.exploration_steps
+            uniform = p.draws_uniformly(t)
             for _ in range(p.gradient_steps):
                 (loss,) = train_on_batch(
                     self.buffer,

@@ -89,6 +89,10 @@ class DQNHyperparams:
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
 
+    def draws_uniformly(self, step: int) -> bool:
+        """Whether a prioritised buffer draws uniformly at ``step`` [ε steps]."""
+        return self.priority_after_exploration and step < self.exploration_steps
+
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
@@ -149,6 +153,10 @@ class DDPGHyperparams:
     priority_exponent: float = 0.0
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
+
+    def draws_uniformly(self, step: int) -> bool:
+        """Whether a prioritised buffer draws uniformly at ``step`` [env steps]."""
+        return self.priority_after_exploration and step < self.noise_steps
 
     def __post_init__(self) -> None:
         _check_positive(self, "batch_size", "train_freq")

@@ -296,7 +296,7 @@ class PAH(CAVAlgorithm):
             and len(self.follow_buffer)
         ):
             beta = self.follow_beta(t)
-            uniform = fp.priority_after_exploration and t < fp.noise_steps
+            uniform = fp.draws_uniformly(t)
             for _ in range(fp.gradient_steps):
                 critic_loss, actor_loss = train_on_batch(
                     self.follow_buffer,
@@ -317,7 +317,7 @@ class PAH(CAVAlgorithm):
             and len(self.lane_buffer)
         ):
             beta = self.lane_beta(tl)
-            uniform = lp.priority_after_exploration and tl < lp.exploration_steps
+            uniform = lp.draws_uniformly(tl)
             for _ in range(lp.gradient_steps):
                 (loss,) = train_on_batch(
                     self.lane_buffer,

@@ -76,9 +76,7 @@ def constructor_arguments(algorithm_class: type[CAVAlgorithm]) -> set[str]:
     for cls in algorithm_class.__mro__:
         if "__init__" in vars(cls) and cls is not object:
             for param in inspect.signature(cls.__init__).parameters.values():
-                if param.kind is param.POSITIONAL_OR_KEYWORD or (
-                    param.kind is param.KEYWORD_ONLY
-                ):
+                if param.kind in (param.POSITIONAL_OR_KEYWORD, param.KEYWORD_ONLY):
                     names.add(param.name)
     return names - {"self", "env"}
 
