@@ -176,6 +176,39 @@ def test_rerun_with_other_settings__leaves_mismatched_cells_out_of_the_report(
     assert "training: not drawn" in proc.stdout
 
 
+def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
+    first_run, tmp_path
+):
+    import json
+    import shutil
+
+    out, _ = first_run
+    copy = tmp_path / "copy"
+    for algorithm in ("PAH-DNN", "Rule-based"):
+        shutil.copytree(out / "cells" / algorithm, copy / "cells" / algorithm)
+    cell = copy / "cells" / "PAH-DNN" / "seed_0"
+    trained = {n: (cell / n).read_bytes() for n in ("model.zip", "train_episodes.csv")}
+    old_tests = (cell / "test_episodes.csv").read_text().splitlines()
+    old_record = json.loads((cell / "settings.json").read_text())
+    old_result = json.loads((cell / "result.json").read_text())
+    args = ("--algos", "PAH-DNN", "Rule-based", "--test-episodes", "3")
+    proc = _run(copy, *args)
+    assert proc.returncode == 0, proc.stderr
+    assert "reused" not in proc.stdout
+    assert {n: (cell / n).read_bytes() for n in trained} == trained  # not retrained
+    tests = (cell / "test_episodes.csv").read_text().splitlines()
+    assert len(tests) == 1 + 3 and tests[:3] == old_tests  # same first episodes
+    record = json.loads((cell / "settings.json").read_text())
+    assert record["settings"] == {**old_record["settings"], "test_episodes": 3}
+    assert record["git_commit"] == old_record["git_commit"] and "test" in record
+    result = json.loads((cell / "result.json").read_text())
+    assert result["train_seconds"] == old_result["train_seconds"]
+    assert not (cell / "train_state.json").exists()
+    with open(copy / "table_iv.csv", newline="") as f:
+        assert {r["episodes"] for r in csv.DictReader(f)} == {"3"}
+    assert "(reused 2 finished cells)" in _run(copy, *args).stdout
+
+
 def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
     from hierarchical_agents.benchmark.cell import (
         CellSpec,

@@ -210,13 +210,33 @@ def git_commit() -> str | None:
     return proc.stdout.strip() or None
 
 
+TEST_ONLY_SETTINGS = frozenset({"test_episodes"})
+"""Recorded settings that decide the test, not the training: when only they
+change, a finished cell's trained model is tested again instead of refused."""
+
+
+def _differing_settings(spec: CellSpec) -> list[str]:
+    """The recorded settings of ``spec``'s folder that ``spec`` asks otherwise."""
+    recorded = read_json(spec.folder / SETTINGS_FILE)["settings"]
+    wanted = cell_settings(spec)
+    return sorted(k for k in {*recorded, *wanted} if recorded.get(k) != wanted.get(k))
+
+
+def settings_match(spec: CellSpec) -> bool:
+    """Whether the cell's folder records exactly the settings ``spec`` asks."""
+    path = spec.folder / SETTINGS_FILE
+    return path.exists() and not _differing_settings(spec)
+
+
 def settings_conflict(spec: CellSpec) -> str | None:
     """Why the cell's folder cannot be reused for ``spec``; None if it can.
 
     A folder can be reused (finished cell) or resumed (checkpoint) only when
-    its ``settings.json`` records the settings ``spec`` asks for. A folder
-    without anything to reuse (none, or only a failed cell's error) has no
-    conflict: running the cell records the new settings.
+    its ``settings.json`` records the training settings ``spec`` asks for; a
+    change of ``TEST_ONLY_SETTINGS`` alone is no conflict (:func:`run_cell`
+    tests the trained model again). A folder without anything to reuse (none,
+    or only a failed cell's error) has no conflict: running the cell records
+    the new settings.
     """
     folder = spec.folder
     if not has_results(folder):
@@ -228,13 +248,11 @@ def settings_conflict(spec: CellSpec) -> str | None:
             "settings were recorded), so they cannot be matched to this run; "
             "use another --out or move the folder away"
         )
+    differing = [k for k in _differing_settings(spec) if k not in TEST_ONLY_SETTINGS]
+    if not differing:
+        return None
     recorded = read_json(path)["settings"]
     wanted = cell_settings(spec)
-    if recorded == wanted:
-        return None
-    differing = sorted(
-        k for k in {*recorded, *wanted} if recorded.get(k) != wanted.get(k)
-    )
     details = "; ".join(
         f"{k}: recorded {recorded.get(k)!r}, asked {wanted.get(k)!r}" for k in differing
     )
@@ -394,6 +412,8 @@ def run_cell(spec: CellSpec) -> CellResult:
     conflict = settings_conflict(spec)
     if conflict is not None:
         return CellResult(spec.algorithm, spec.seed, "failed", error=conflict)
+    if has_results(folder) and not settings_match(spec):
+        _record_new_test(spec)  # only TEST_ONLY_SETTINGS differ
     if result_file.exists():
         return CellResult(**read_json(result_file))
     folder.mkdir(parents=True, exist_ok=True)
@@ -411,6 +431,29 @@ def run_cell(spec: CellSpec) -> CellResult:
     for name in ("checkpoint.zip", "replay.pkl", "train_state.json"):
         (folder / name).unlink(missing_ok=True)
     return result
+
+
+def _record_new_test(spec: CellSpec) -> None:
+    """Record ``spec``'s test settings; a finished cell is then tested again.
+
+    The training settings and their provenance stay as recorded; the test's
+    version and commit are added. A finished cell's result is removed, with
+    its training time kept where an unfinished cell keeps it, so that the run
+    takes the trained model's path of :func:`_train_and_test`: an
+    interruption of the new test leaves a cell that the next run tests again.
+    """
+    folder = spec.folder
+    record = read_json(folder / SETTINGS_FILE)
+    record["settings"].update(
+        {k: v for k, v in cell_settings(spec).items() if k in TEST_ONLY_SETTINGS}
+    )
+    record["test"] = {"version": __version__, "git_commit": git_commit()}
+    result_file = folder / "result.json"
+    if result_file.exists():
+        seconds = read_json(result_file)["train_seconds"]
+        write_json(folder / "train_state.json", {"seconds": seconds})
+    write_json(folder / SETTINGS_FILE, record)
+    result_file.unlink(missing_ok=True)
 
 
 def cell_env_config(

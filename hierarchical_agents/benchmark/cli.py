@@ -28,6 +28,7 @@ from hierarchical_agents.benchmark.cell import (
     cell_settings,
     check_train_env,
     settings_conflict,
+    settings_match,
 )
 from hierarchical_agents.benchmark.profiles import (
     ALL_ROWS,
@@ -236,7 +237,7 @@ def report_specs(
     for algorithm in ALL_ROWS:
         for seed in sorted(s for a, s in cells if a == algorithm):
             (spec,), _ = build_specs(args, [algorithm], [seed])
-            (matching if settings_conflict(spec) is None else other).append(spec)
+            (matching if settings_match(spec) else other).append(spec)
     return matching, other
 
 
@@ -262,7 +263,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
         print("refused, nothing was run:", *conflicts, sep="\n", file=sys.stderr)
         return 2
     start = time.perf_counter()
-    reused = sum((s.folder / "result.json").exists() for s in specs)
+    reused = sum(
+        (s.folder / "result.json").exists() and settings_match(s) for s in specs
+    )
     print(
         f"{len(specs)} cells -> {out}"
         + (f" (reused {reused} finished cells)" if reused else ""),
