@@ -215,11 +215,15 @@ TEST_ONLY_SETTINGS = frozenset({"test_episodes"})
 change, a finished cell's trained model is tested again instead of refused."""
 
 
-def _differing_settings(spec: CellSpec) -> list[str]:
-    """The recorded settings of ``spec``'s folder that ``spec`` asks otherwise."""
+def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
+    """Each setting ``spec``'s folder records otherwise: (recorded, asked)."""
     recorded = read_json(spec.folder / SETTINGS_FILE)["settings"]
     wanted = cell_settings(spec)
-    return sorted(k for k in {*recorded, *wanted} if recorded.get(k) != wanted.get(k))
+    return {
+        k: (recorded.get(k), wanted.get(k))
+        for k in sorted({*recorded, *wanted})
+        if recorded.get(k) != wanted.get(k)
+    }
 
 
 def settings_match(spec: CellSpec) -> bool:
@@ -248,13 +252,15 @@ def settings_conflict(spec: CellSpec) -> str | None:
             "settings were recorded), so they cannot be matched to this run; "
             "use another --out or move the folder away"
         )
-    differing = [k for k in _differing_settings(spec) if k not in TEST_ONLY_SETTINGS]
+    differing = {
+        k: pair
+        for k, pair in _differing_settings(spec).items()
+        if k not in TEST_ONLY_SETTINGS
+    }
     if not differing:
         return None
-    recorded = read_json(path)["settings"]
-    wanted = cell_settings(spec)
     details = "; ".join(
-        f"{k}: recorded {recorded.get(k)!r}, asked {wanted.get(k)!r}" for k in differing
+        f"{k}: recorded {old!r}, asked {new!r}" for k, (old, new) in differing.items()
     )
     return (
         f"{folder} was run with other settings ({details}); use another --out, "
