@@ -5,9 +5,11 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import platform as sys_platform
 import stat
 import subprocess
 import sys
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +103,9 @@ def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
     assert (env_config["episode_seconds"], env_config["cav_spawn_window"]) == (25, 5)
     assert env_config["route_features"] is True and env_config["n_cavs"] == 5
     assert record["version"]
+    platform = record["platform"]  # where it ran: training differs across them
+    assert platform["packages"]["torch"] == metadata.version("torch")
+    assert platform["python"] == sys_platform.python_version() and platform["cpu"]
     umask = os.umask(0)
     os.umask(umask)
     for path in (
@@ -200,7 +205,9 @@ def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
     assert len(tests) == 1 + 3 and tests[:3] == old_tests  # same first episodes
     record = json.loads((cell / "settings.json").read_text())
     assert record["settings"] == {**old_record["settings"], "test_episodes": 3}
-    assert record["git_commit"] == old_record["git_commit"] and "test" in record
+    assert record["git_commit"] == old_record["git_commit"]
+    assert record["platform"] == old_record["platform"]  # the training's
+    assert set(record["test"]) == {"version", "git_commit", "platform"}
     result = json.loads((cell / "result.json").read_text())
     assert result["train_seconds"] == old_result["train_seconds"]
     assert not (cell / "train_state.json").exists()

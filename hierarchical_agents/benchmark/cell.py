@@ -20,7 +20,8 @@ A cell's folder holds everything it produced::
                                      median-reward test episode
         settings.json                written first: what the cell runs
                                      (:func:`cell_settings`) and with which
-                                     package version and git commit
+                                     package version, git commit and
+                                     platform (``provenance``)
         result.json                  written last: the cell is finished
         error.txt                    the traceback, if the cell failed
 
@@ -44,7 +45,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
 import time
 import traceback
 from collections.abc import Callable
@@ -58,6 +58,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from hierarchical_agents.benchmark.profiles import RULE_BASED, RULE_BASED_PLAN
 from hierarchical_agents.benchmark.progress import EpisodeProgress
+from hierarchical_agents.benchmark.provenance import provenance
 from hierarchical_agents.benchmark.storage import (
     read_json,
     write_atomically,
@@ -82,7 +83,7 @@ from hierarchical_agents.registry import (
     make_algorithm,
     resolved_overrides,
 )
-from mixed_autonomy_env import MixedAutonomyRampEnv, __version__, make_config
+from mixed_autonomy_env import MixedAutonomyRampEnv, make_config
 from mixed_autonomy_env.scripted import ScriptedPolicy
 
 
@@ -194,22 +195,6 @@ def cell_settings(spec: CellSpec) -> dict[str, Any]:
     return json.loads(json.dumps(settings, sort_keys=True))
 
 
-def git_commit() -> str | None:
-    """The commit of the package's git checkout; None outside one."""
-    try:
-        proc = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return proc.stdout.strip() or None
-
-
 TEST_ONLY_SETTINGS = frozenset({"test_episodes"})
 """Recorded settings that decide the test, not the training: when only they
 change, a finished cell's trained model is tested again instead of refused."""
@@ -272,11 +257,7 @@ def write_settings(spec: CellSpec) -> None:
     """Record the cell's settings and provenance (see :func:`cell_settings`)."""
     write_json(
         spec.folder / SETTINGS_FILE,
-        {
-            "settings": cell_settings(spec),
-            "version": __version__,
-            "git_commit": git_commit(),
-        },
+        {"settings": cell_settings(spec), **provenance()},
     )
 
 
@@ -453,7 +434,7 @@ def _record_new_test(spec: CellSpec) -> None:
     record["settings"].update(
         {k: v for k, v in cell_settings(spec).items() if k in TEST_ONLY_SETTINGS}
     )
-    record["test"] = {"version": __version__, "git_commit": git_commit()}
+    record["test"] = provenance()
     result_file = folder / "result.json"
     if result_file.exists():
         seconds = read_json(result_file)["train_seconds"]
