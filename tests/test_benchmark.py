@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
-import platform as sys_platform
+import platform
 import stat
 import subprocess
 import sys
@@ -103,9 +103,9 @@ def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
     assert (env_config["episode_seconds"], env_config["cav_spawn_window"]) == (25, 5)
     assert env_config["route_features"] is True and env_config["n_cavs"] == 5
     assert record["version"]
-    platform = record["platform"]  # where it ran: training differs across them
-    assert platform["packages"]["torch"] == metadata.version("torch")
-    assert platform["python"] == sys_platform.python_version() and platform["cpu"]
+    ran_on = record["platform"]  # where it ran: training differs across them
+    assert ran_on["packages"]["torch"] == metadata.version("torch")
+    assert ran_on["python"] == platform.python_version() and ran_on["cpu"]
     umask = os.umask(0)
     os.umask(umask)
     for path in (

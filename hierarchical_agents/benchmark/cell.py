@@ -424,10 +424,11 @@ def _record_new_test(spec: CellSpec) -> None:
     """Record ``spec``'s test settings; a finished cell is then tested again.
 
     The training settings and their provenance stay as recorded; the test's
-    version and commit are added. A finished cell's result is removed, with
-    its training time kept where an unfinished cell keeps it, so that the run
-    takes the trained model's path of :func:`_train_and_test`: an
-    interruption of the new test leaves a cell that the next run tests again.
+    provenance (version, commit, platform) is added under ``test``. A finished
+    cell's result is removed, with its training time kept where an unfinished
+    cell keeps it, so that the run takes the trained model's path of
+    :func:`_train_and_test`: an interruption of the new test leaves a cell
+    that the next run tests again.
     """
     folder = spec.folder
     record = read_json(folder / SETTINGS_FILE)

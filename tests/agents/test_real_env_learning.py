@@ -186,12 +186,11 @@ def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road(name) -> None:
         untrained, eval_env = lane_learner(name, seed)
         assert not greedy_exits(untrained, eval_env)
         model, _ = lane_learner(name, seed)
-        exits, trained = False, 0
-        for steps in (6000, 8000, 10_000):
-            model.learn(steps - trained, reset_num_timesteps=False, progress_bar=False)
-            trained = steps
-            exits = exits or greedy_exits(model, eval_env)
-        learned += exits
+        for steps in (6000, 2000, 2000):  # checks after 6000, 8000, 10000 steps
+            model.learn(steps, reset_num_timesteps=False, progress_bar=False)
+            if greedy_exits(model, eval_env):
+                learned += 1
+                break
     assert learned >= 2, learned
 
 
