@@ -14,6 +14,13 @@ their self-loop, which the extractors rebuild), and only one dimension's keys.
 ``PrioritizedGraphReplayBuffer`` draws the same transitions in proportion to
 their TD errors (proportional prioritised replay, Schaul et al., 2016); the
 paper samples uniformly, which ``replay_buffer`` builds for α = 0.
+
+With ``n_steps`` > 1 a drawn transition carries the n-step return: its slot's
+chain of transitions (each points at the snapshot where the next one starts)
+is followed at sampling time, as SB3's ``NStepReplayBuffer`` does over its
+consecutive rows; SB3's buffer cannot be used, since its rows are env steps
+of one env and ours are per-slot transitions of varying length. The paper's
+targets are one-step (``n_steps`` = 1, the default).
 """
 
 from __future__ import annotations
@@ -43,6 +50,9 @@ class GraphReplaySamples(NamedTuple):
         dones: [B] float, 1 where the slot's outcome is final (no bootstrap).
         weights: [B] float importance-sampling weights of a prioritised draw
             (largest 1), or None for a uniform draw.
+        discounts: [B] float γ^k that multiplies the bootstrap of an n-step
+            sample (k ≤ n the transitions it sums; SB3's field of that name),
+            or None for one-step samples (the learner's γ).
         indices: [B] int64 flat (snapshot · M + slot) indices of a draw from
             a prioritised buffer (by priority or uniform), for
             ``update_priorities``; None for a ``GraphReplayBuffer`` draw.
@@ -56,6 +66,7 @@ class GraphReplaySamples(NamedTuple):
     dones: Tensor
     weights: Tensor | None = None
     indices: np.ndarray | None = None
+    discounts: Tensor | None = None
 
 
 class GraphReplayBuffer:
@@ -67,6 +78,9 @@ class GraphReplayBuffer:
         dimension: ``"L"`` or ``"F"``: which node features and adjacency to keep.
         discrete: whether actions are integer indices (else float).
         device: torch device of the samples.
+        n_steps: transitions summed into each sample's return (1: one-step).
+        gamma: discount per transition of the n-step return (used for
+            ``n_steps`` > 1).
     """
 
     def __init__(
@@ -76,9 +90,17 @@ class GraphReplayBuffer:
         dimension: str,
         discrete: bool,
         device: torch.device | str = "cpu",
+        n_steps: int = 1,
+        gamma: float = 0.99,
     ) -> None:
         if buffer_size < 2:
             raise ValueError(f"buffer_size must be >= 2, got {buffer_size}")
+        if n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+        self.n_steps = n_steps
+        self.gamma = gamma
         n, m = graph_sizes(observation_space)
         f = observation_space[nodes_key(dimension)].shape[-1]
         self.buffer_size = buffer_size
@@ -116,6 +138,8 @@ class GraphReplayBuffer:
             "nodes": self.nodes.shape[1:],
             "adj": self.adj.shape[1:],
             "actions": self.actions.dtype.name,
+            "n_steps": self.n_steps,
+            **({"gamma": self.gamma} if self.n_steps > 1 else {}),
         }
 
     def __getstate__(self) -> dict[str, Any]:
@@ -135,6 +159,8 @@ class GraphReplayBuffer:
             array[: len(filled)] = filled
             state[name] = array
         state.setdefault("_valid_flat", None)  # pickles of 0.3 lack the cache
+        state.setdefault("n_steps", 1)  # pickles of 0.3: one-step returns
+        state.setdefault("gamma", 0.99)
         self.__dict__.update(state)
 
     def add_observation(self, obs: dict[str, np.ndarray]) -> int:
@@ -224,18 +250,54 @@ class GraphReplayBuffer:
             tracked: return ``pick`` as ``indices``, for priority updates.
         """
         idx, slots = np.divmod(pick, self.n_cavs)
-        nxt = self.next_index[idx, slots]
+        rewards, dones, nxt, discounts = self._returns(idx, slots)
         prioritised = weights is not None
         return GraphReplaySamples(
             observations=self._obs(idx),
             slots=self._tensor(slots),
             actions=self._tensor(self.actions[idx, slots]),
             next_observations=self._obs(nxt),
-            rewards=self._tensor(self.rewards[idx, slots]),
-            dones=self._tensor(self.dones[idx, slots]),
+            rewards=self._tensor(rewards),
+            dones=self._tensor(dones),
             weights=self._tensor(weights.astype(np.float32)) if prioritised else None,
             indices=pick if tracked else None,
+            discounts=None if discounts is None else self._tensor(discounts),
         )
+
+    def _returns(
+        self, idx: np.ndarray, slots: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """Return, done, bootstrap snapshot and γ^k of the transitions at ``idx``.
+
+        A slot's next transition starts at the snapshot its current one points
+        at; the sum stops after ``n_steps`` transitions, at a terminal one, or
+        where no completed transition of the slot starts (the episode's final
+        observation after a time limit, or a transition still open), and then
+        bootstraps from that snapshot with γ^k, k the transitions summed.
+        Chains only run forward in time, into snapshots newer than ``idx``, so
+        a stored transition's chain is never overwritten before it is.
+
+        Returns:
+            rewards [B], dones [B], next snapshot indices [B], and discounts
+            [B] (None for ``n_steps`` = 1).
+        """
+        rewards = self.rewards[idx, slots]
+        dones = self.dones[idx, slots]
+        nxt = self.next_index[idx, slots]
+        if self.n_steps == 1:
+            return rewards, dones, nxt, None
+        rewards, dones, nxt = rewards.copy(), dones.copy(), nxt.copy()
+        discounts = np.full(idx.shape, self.gamma, dtype=np.float32)
+        for _ in range(self.n_steps - 1):
+            go = np.flatnonzero((dones == 0) & self.valid[nxt, slots])
+            if go.size == 0:
+                break
+            j, s = nxt[go], slots[go]
+            rewards[go] += discounts[go] * self.rewards[j, s]
+            dones[go] = self.dones[j, s]
+            nxt[go] = self.next_index[j, s]
+            discounts[go] *= self.gamma
+        return rewards, dones, nxt, discounts
 
     def _valid_indices(self) -> np.ndarray:
         """Flat (snapshot · M + slot) indices of the stored transitions.
@@ -276,6 +338,8 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         alpha: priority exponent α > 0 (α = 0 is uniform: ``GraphReplayBuffer``).
         priority_offset: added to |δ| so no stored transition becomes undrawable.
         device: torch device of the samples.
+        n_steps: transitions summed into each sample's return (1: one-step).
+        gamma: discount per transition of the n-step return.
     """
 
     def __init__(
@@ -287,8 +351,12 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         alpha: float,
         priority_offset: float = 1e-3,
         device: torch.device | str = "cpu",
+        n_steps: int = 1,
+        gamma: float = 0.99,
     ) -> None:
-        super().__init__(buffer_size, observation_space, dimension, discrete, device)
+        super().__init__(
+            buffer_size, observation_space, dimension, discrete, device, n_steps, gamma
+        )
         if alpha <= 0:
             raise ValueError(f"alpha must be > 0, got {alpha}")
         if priority_offset <= 0:
@@ -384,16 +452,29 @@ def replay_buffer(
     discrete: bool,
     alpha: float,
     device: torch.device | str = "cpu",
+    n_steps: int = 1,
+    gamma: float = 0.99,
 ) -> GraphReplayBuffer:
-    """A uniform buffer for α = 0 (the paper), else a prioritised one."""
+    """A uniform buffer for α = 0 (the paper), else a prioritised one.
+
+    ``n_steps`` and ``gamma`` set the return of each sample (one-step for
+    ``n_steps`` = 1, the paper's).
+    """
     if alpha < 0:
         raise ValueError(f"alpha must be >= 0, got {alpha}")
     if alpha == 0:
         return GraphReplayBuffer(
-            buffer_size, observation_space, dimension, discrete, device
+            buffer_size, observation_space, dimension, discrete, device, n_steps, gamma
         )
     return PrioritizedGraphReplayBuffer(
-        buffer_size, observation_space, dimension, discrete, alpha, device=device
+        buffer_size,
+        observation_space,
+        dimension,
+        discrete,
+        alpha,
+        device=device,
+        n_steps=n_steps,
+        gamma=gamma,
     )
 
 

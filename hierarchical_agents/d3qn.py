@@ -84,6 +84,8 @@ class D3QN(CAVAlgorithm):
             True,
             p.priority_exponent,
             self.device,
+            p.n_steps,
+            p.gamma,
         )
         self._writer = StepWriter(self.buffer)
 

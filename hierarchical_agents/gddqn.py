@@ -23,7 +23,7 @@ def double_dqn_target(
     dones: Tensor,
     next_q_online: Tensor,
     next_q_target: Tensor,
-    gamma: float,
+    gamma: float | Tensor,
 ) -> Tensor:
     """TD target r + γ(1 − d)·Q_target(g', argmax_a Q_online(g', a)) (eq. "Lvalue").
 
@@ -32,7 +32,7 @@ def double_dqn_target(
         dones: [B], 1 where the transition is terminal.
         next_q_online: [B, A] online Q-values of the next observation.
         next_q_target: [B, A] target Q-values of the next observation.
-        gamma: discount factor.
+        gamma: discount factor, or [B] discounts γ^k of n-step samples.
 
     Returns:
         [B] TD targets.
@@ -148,7 +148,7 @@ class GDDQN:
                 batch.dones,
                 self.q_net(batch.next_observations, batch.slots),
                 self.q_net_target(batch.next_observations, batch.slots),
-                self.gamma,
+                self.gamma if batch.discounts is None else batch.discounts,
             )
         q = self.q_net(batch.observations, batch.slots)
         q = q.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)

@@ -18,6 +18,11 @@ _T = TypeVar("_T")
 TD_LOSSES = {"mse", "huber"}
 """Allowed ``DQNHyperparams.td_loss`` values."""
 
+FIELDS_ADDED_LATER: dict[str, Any] = {"n_steps": 1}
+"""Hyperparameters added after benchmark folders began to record them, each
+with the value the code before it behaved as: a recorded group that lacks one
+was run at that value (``benchmark.cell`` matches it so)."""
+
 
 def from_mapping(cls: type[_T], values: _T | Mapping[str, Any] | None) -> _T:
     """Build a hyperparameter dataclass from an instance, a mapping or None.
@@ -69,6 +74,10 @@ class DQNHyperparams:
         priority_after_exploration: with α > 0, draw uniformly until the ε
             schedule ends (``exploration_steps``) and by priority from then on;
             the priorities are kept up to date from the first draw.
+        n_steps: transitions n summed into each TD target, the n-step return
+            r_t + γ r_{t+1} + … + γ^(n−1) r_{t+n−1} + γ^n max Q(g_{t+n}), cut
+            short at an outcome or a time limit; not in the paper, whose
+            targets are one-step (1, the default).
     """
 
     learning_rate: float = 7.5e-4
@@ -88,13 +97,14 @@ class DQNHyperparams:
     priority_exponent: float = 0.0
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
+    n_steps: int = 1
 
     def draws_uniformly(self, step: int) -> bool:
         """Whether a prioritised buffer draws uniformly at ``step`` [ε steps]."""
         return self.priority_after_exploration and step < self.exploration_steps
 
     def __post_init__(self) -> None:
-        _check_positive(self, "batch_size", "train_freq")
+        _check_positive(self, "batch_size", "train_freq", "n_steps")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
         _check_priorities(self)
         if self.td_loss not in TD_LOSSES:

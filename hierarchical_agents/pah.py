@@ -128,7 +128,14 @@ class PAH(CAVAlgorithm):
             fp.priority_weight_initial, 1.0, fp.noise_steps
         )
         self.lane_buffer = replay_buffer(
-            lp.buffer_size, space, "L", True, lp.priority_exponent, self.device
+            lp.buffer_size,
+            space,
+            "L",
+            True,
+            lp.priority_exponent,
+            self.device,
+            lp.n_steps,
+            lp.gamma,
         )
         self.follow_buffer = replay_buffer(
             fp.buffer_size, space, "F", False, fp.priority_exponent, self.device

@@ -76,6 +76,7 @@ from hierarchical_agents.evaluation import (
     VALIDATION_SEED_BASE,
     evaluate,
 )
+from hierarchical_agents.hyperparams import FIELDS_ADDED_LATER
 from hierarchical_agents.overrides import merge
 from hierarchical_agents.registry import (
     algorithm_env_config,
@@ -204,11 +205,29 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
     """Each setting ``spec``'s folder records otherwise: (recorded, asked)."""
     recorded = read_json(spec.folder / SETTINGS_FILE)["settings"]
     wanted = cell_settings(spec)
+    _fill_fields_added_later(recorded.get("overrides"), wanted["overrides"])
     return {
         k: (recorded.get(k), wanted.get(k))
         for k in sorted({*recorded, *wanted})
         if recorded.get(k) != wanted.get(k)
     }
+
+
+def _fill_fields_added_later(recorded: Any, wanted: dict[str, Any]) -> None:
+    """Give ``recorded``'s hyperparameter groups the fields added since.
+
+    A folder recorded before a hyperparameter existed (``FIELDS_ADDED_LATER``)
+    ran at the value the code then behaved as, so it still matches a run that
+    asks for that value.
+    """
+    if not isinstance(recorded, dict):
+        return
+    for group, params in wanted.items():
+        old = recorded.get(group)
+        if isinstance(params, dict) and isinstance(old, dict):
+            for name, value in FIELDS_ADDED_LATER.items():
+                if name in params:
+                    old.setdefault(name, value)
 
 
 def settings_match(spec: CellSpec) -> bool:
