@@ -150,7 +150,11 @@ def test_subset_rerun__reuses_cells_and_keeps_the_whole_table(first_run):
     assert "(reused 1 finished cells)" in proc.stdout
     with open(out / "table_iv.csv", newline="") as f:
         names = [r["algorithm"] for r in csv.DictReader(f)]
-    assert names == ["D3QN", "PAH-DNN", "PAH-MLGAT", "Rule-based"]
+    # Every finished cell's row: D3QN's only where a retry on this worker
+    # (test_second_invocation) finished it, so the test holds in any order.
+    finished = sorted(p.parent.parent.name for p in out.glob("cells/*/*/result.json"))
+    assert names == finished
+    assert {"PAH-DNN", "PAH-MLGAT", "Rule-based"} <= set(names)
     assert (out / "trajectories_3d.png").exists()
 
 
