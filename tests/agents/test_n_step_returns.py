@@ -98,11 +98,9 @@ def test_n_step_samples__stop_at_a_time_limit_and_never_cross_episodes() -> None
         for _ in range(4):
             total += discount * buf.rewards[j, s]
             discount *= GAMMA
-            done, following = buf.dones[j, s], buf.next_index[j, s]
-            if done or not buf.valid[following, s]:
-                j = following
+            done, j = buf.dones[j, s], buf.next_index[j, s]
+            if done or not buf.valid[j, s]:
                 break
-            j = following
         assert rewards[k] == pytest.approx(total, rel=1e-6)
         assert (dones[k], nxt[k], discounts[k]) == (done, j, pytest.approx(discount))
     assert (discounts < GAMMA**2).any() and (discounts == GAMMA).any()
@@ -141,17 +139,6 @@ def test_double_dqn_target__takes_per_sample_discounts() -> None:
         torch.tensor([0.5, 0.25]),
     )
     torch.testing.assert_close(y, torch.tensor([11.0, 3.0]))
-
-
-def test_replay_saved_with_other_n_steps__is_refused(tmp_path) -> None:
-    model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
-    model.learn(60, progress_bar=False)
-    model.save_replay_buffer(tmp_path / "one_step.pkl")
-    kwargs = fast_pah_kwargs()
-    kwargs["lane"]["n_steps"] = 3
-    other = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **kwargs)
-    with pytest.raises(ValueError, match="'n_steps': 3"):
-        other.load_replay_buffer(tmp_path / "one_step.pkl")
 
 
 def test_bad_n_steps__raise() -> None:

@@ -55,6 +55,11 @@ def test_pah__refuses_replay_saved_under_other_settings(tmp_path) -> None:
     larger = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
     with pytest.raises(ValueError, match="'buffer_size': 1234"):
         larger.load_replay_buffer(tmp_path / "uniform.pkl")
+    kwargs = fast_pah_kwargs()
+    kwargs["lane"]["n_steps"] = 3
+    n_step = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
+    with pytest.raises(ValueError, match="'n_steps': 3"):
+        n_step.load_replay_buffer(tmp_path / "uniform.pkl")
     d3qn = ha.make_algorithm(
         "D3QN", FakeRampEnv(), seed=0, features_extractor_kwargs=SMALL_NETS
     )
