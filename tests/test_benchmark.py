@@ -84,6 +84,8 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
     assert "| Rule-based (not learned) |" in markdown
     outcomes = (out / "outcomes.md").read_text()
     assert "| PAH-MLGAT | 0: " in outcomes and "| Rule-based | 0: " in outcomes
+    stability = (out / "training_stability.md").read_text()  # learned rows only
+    assert "| PAH-MLGAT | 0 | 1 | 1 |" in stability and "Rule-based" not in stability
     rule_based = out / "cells" / "Rule-based" / "seed_0"
     assert (rule_based / "result.json").exists()
     assert not (rule_based / "model.zip").exists()  # nothing is trained

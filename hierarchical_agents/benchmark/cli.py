@@ -2,7 +2,8 @@
 
 Trains every algorithm × seed of a profile, tests each trained model on greedy
 episodes with seeds disjoint from training, then writes Table IV (CSV and
-Markdown) and the figures into ``--out`` and prints the table. Rerunning the
+Markdown), the outcome and training-stability tables and the figures into
+``--out`` and prints the tables. Rerunning the
 same command skips finished cells and resumes unfinished ones from their last
 checkpoint; a failing cell is reported with its error while the others finish
 (the exit status is then 1). A rerun that asks a cell folder for other settings
@@ -53,12 +54,14 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=prog,
         description="Train and test Table II's algorithms on greedy test "
-        "episodes;\nprint Table IV, the outcome table and the figures' paths.",
+        "episodes;\nprint Table IV, the outcome and training-stability tables "
+        "and the figures' paths.",
         epilog="examples:\n"
         f"  {prog} --profile smoke                  # every row once, minutes\n"
         f"  {prog} --profile quick --workers 2      # 3 seeds x 100 episodes\n"
         f"  {prog} --profile quick --algos PAH-MLGAT --env route_features=True\n"
-        "writes <out>/table_iv.md|csv, outcomes.md|csv, training_curves.png, "
+        "writes <out>/table_iv.md|csv, outcomes.md|csv, "
+        "training_stability.md|csv, training_curves.png, "
         "trajectories_3d.png, trajectories_lanes.png and cells/<algo>/seed_<s>/",
         formatter_class=HelpFormatter,
     )
@@ -300,6 +303,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
     files, not_drawn = write_report(matching, out)
     print(Path(files["table_md"]).read_text())
     print(Path(files["outcomes_md"]).read_text())
+    print(Path(files["stability_md"]).read_text())
     for name, path in files.items():
         print(f"{name}: {path}")
     for line in not_drawn:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hierarchical_agents.benchmark import figures, outcomes, table
+from hierarchical_agents.benchmark import figures, outcomes, stability, table
 from hierarchical_agents.benchmark.cell import TEST_FILE, CellSpec, read_csv
 from hierarchical_agents.benchmark.storage import read_json, write_text
 from mixed_autonomy_env.config import make_config
@@ -16,7 +16,7 @@ from mixed_autonomy_env.config import make_config
 def write_report(
     specs: Sequence[CellSpec], out_dir: Path
 ) -> tuple[dict[str, Path], list[str]]:
-    """Write Table IV, its improvements, the outcome table and the figures.
+    """Write Table IV, its improvements, the outcome and stability tables, figures.
 
     Args:
         specs: The finished cells to report (others are skipped).
@@ -27,7 +27,7 @@ def write_report(
         written, saying why (an empty figure is never written).
     """
     by_seed: dict[str, dict[int, list[dict[str, float]]]] = {}
-    logs: dict[str, list[list[dict[str, float]]]] = {}
+    logs: dict[str, dict[int, list[dict[str, float]]]] = {}
     trajectories: dict[str, dict[str, np.ndarray]] = {}
     selected: dict[str, dict[int, int]] = {}
     env_config: dict = {}
@@ -42,8 +42,8 @@ def write_report(
             selected.setdefault(spec.algorithm, {})[spec.seed] = int(
                 result["tested_episode"]
             )
-        logs.setdefault(spec.algorithm, []).append(
-            read_csv(folder / "train_episodes.csv")
+        logs.setdefault(spec.algorithm, {})[spec.seed] = read_csv(
+            folder / "train_episodes.csv"
         )
         if spec.algorithm not in trajectories:  # the first seed's median episode
             with np.load(folder / "median_trajectories.npz") as data:
@@ -60,6 +60,8 @@ def write_report(
         "table_md": out_dir / "table_iv.md",
         "outcomes_csv": out_dir / "outcomes.csv",
         "outcomes_md": out_dir / "outcomes.md",
+        "stability_csv": out_dir / "training_stability.csv",
+        "stability_md": out_dir / "training_stability.md",
     }
     write_text(files["table_csv"], table.to_csv(rows))
     write_text(
@@ -70,6 +72,9 @@ def write_report(
     outcome_rows = outcomes.outcome_rows(by_seed, selected)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
     write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows))
+    stability_rows = stability.stability_rows(logs)
+    write_text(files["stability_csv"], stability.to_csv(stability_rows))
+    write_text(files["stability_md"], stability.to_markdown(stability_rows))
     not_drawn = []
     targets = {
         "training": out_dir / "training_curves.png",
@@ -77,7 +82,10 @@ def write_report(
         "trajectories_lanes": out_dir / "trajectories_lanes.png",
     }
     drawn = {
-        "training": figures.training_curves(logs, out_dir / "training_curves.png"),
+        "training": figures.training_curves(
+            {a: list(seeds.values()) for a, seeds in logs.items()},
+            out_dir / "training_curves.png",
+        ),
         "trajectories_3d": figures.trajectories_3d(
             trajectories, out_dir / "trajectories_3d.png"
         ),
