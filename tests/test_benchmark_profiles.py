@@ -70,3 +70,34 @@ def test_bad_profile__raises(changes):
     with pytest.raises(ValueError):
         PROFILES["smoke"].with_changes(**changes)
     assert isinstance(PROFILES["smoke"], Profile)
+
+
+def test_cli__the_rule_based_row_takes_no_learner_settings(tmp_path):
+    from hierarchical_agents.benchmark.cell import (
+        settings_conflict,
+        settings_match,
+        write_settings,
+    )
+    from hierarchical_agents.benchmark.storage import read_json, write_json
+
+    args = build_parser().parse_args(
+        ["--profile", "paper", "--algos", "PAH-DNN", "Rule-based", "--seeds", "0"]
+        + ["--set", "lane.batch_size=32", "--out", str(tmp_path)]
+    )
+    (learned, rule_based), _ = build_specs(args)
+    assert learned.overrides["lane"]["batch_size"] == 32
+    assert rule_based.overrides == {}  # an untargeted --set skips it
+    with pytest.raises(ValueError, match="unknown prefix 'Rule-based'"):
+        build_specs(build_parser().parse_args(["--set", "Rule-based:lane.gamma=0.9"]))
+    # A rule-based folder that recorded the --set items it was given (as
+    # before) matches: they never changed what the driver did.
+    write_settings(rule_based)
+    path = rule_based.folder / "settings.json"
+    record = read_json(path)
+    record["settings"]["overrides"] = {"lane": {"batch_size": 32}}
+    write_json(path, record)
+    (rule_based.folder / "result.json").write_text("{}")
+    assert settings_match(rule_based) and settings_conflict(rule_based) is None
+    record["settings"]["test_episodes"] = 50  # other settings still count
+    write_json(path, record)
+    assert not settings_match(rule_based)

@@ -205,7 +205,13 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
     """Each setting ``spec``'s folder records otherwise: (recorded, asked)."""
     recorded = read_json(spec.folder / SETTINGS_FILE)["settings"]
     wanted = cell_settings(spec)
-    _fill_fields_added_later(recorded.get("overrides"), wanted["overrides"])
+    if spec.algorithm == RULE_BASED:
+        # No learner: folders recorded before --set skipped this row hold the
+        # items they were given, and ran the same driver whatever they held.
+        recorded.pop("overrides", None)
+        wanted.pop("overrides", None)
+    else:
+        _fill_fields_added_later(recorded.get("overrides"), wanted["overrides"])
     return {
         k: (recorded.get(k), wanted.get(k))
         for k in sorted({*recorded, *wanted})

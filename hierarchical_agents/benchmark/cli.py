@@ -32,6 +32,7 @@ from hierarchical_agents.benchmark.cell import (
     settings_match,
 )
 from hierarchical_agents.benchmark.profiles import (
+    ALL_ALGORITHMS,
     ALL_ROWS,
     PROFILES,
     RULE_BASED,
@@ -184,16 +185,19 @@ def build_specs(
     }
     profile = profile.with_changes(**changes)
     out = args.out or Path("results") / profile.name
-    sets = parse_assignments(args.set, "--set", ALL_ROWS)
+    # The rule-based row has no learner: no --set prefix of its own.
+    sets = parse_assignments(args.set, "--set", ALL_ALGORITHMS)
     env_config = env_overrides(args.env)
     train_env_config = env_overrides(args.train_env)
     specs = []
     for algorithm in profile.algorithms:
+        # the rule-based row is not trained: no hyperparameters, no training
+        # env and nothing to select
+        trains_nothing = algorithm == RULE_BASED
         overrides = exploration_overrides(algorithm, profile)
         for target, path, value in sets:
-            if target in (None, algorithm):
+            if target in (None, algorithm) and not trains_nothing:
                 overrides = merge(overrides, nested(path, value))
-        trains_nothing = algorithm == RULE_BASED
         for seed in profile.seeds:
             specs.append(
                 CellSpec(
@@ -205,8 +209,6 @@ def build_specs(
                     checkpoint_every=profile.checkpoint_every,
                     overrides=overrides,
                     env_config=env_config,
-                    # the rule-based row is not trained: no training env and
-                    # nothing to select
                     train_env_config={} if trains_nothing else train_env_config,
                     validate_every=0 if trains_nothing else profile.validate_every,
                     validate_episodes=profile.validate_episodes,
