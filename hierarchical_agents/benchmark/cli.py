@@ -3,14 +3,14 @@
 Trains every algorithm × seed of a profile, tests each trained model on greedy
 episodes with seeds disjoint from training, then writes Table IV (CSV and
 Markdown), the outcome and training-stability tables and the figures into
-``--out`` and prints the tables. Rerunning the
-same command skips finished cells and resumes unfinished ones from their last
-checkpoint; a failing cell is reported with its error while the others finish
-(the exit status is then 1). A rerun that asks a cell folder for other settings
-than it records (episodes, ``--set``, ``--env``, ...) is refused before
-anything runs (exit status 2). The table and the figures cover every finished
-cell of the folder whose settings are those this command gives its algorithm
-and seed, so a run of one algorithm keeps the others in the table.
+``--out`` and prints the tables. Rerunning the same command skips finished
+cells and resumes unfinished ones from their last checkpoint; a failing cell
+is reported with its error while the others finish (the exit status is then
+1). A rerun that asks a cell folder for other settings than it records
+(episodes, ``--set``, ``--env``, ...) is refused before anything runs (exit
+status 2). The tables and the figures cover every finished cell of the folder
+whose settings are those this command gives its algorithm and seed, so a run
+of one algorithm keeps the others in the tables.
 """
 
 from __future__ import annotations
