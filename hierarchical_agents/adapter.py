@@ -46,6 +46,8 @@ INFO_METRICS = "metrics"
 LIVE_OUTCOMES = frozenset({"", "pending", "driving", "none", "active"})
 #: Final outcome that is a time-limit truncation: the learner bootstraps it.
 TRUNCATED_OUTCOMES = frozenset({"timeout"})
+#: Final outcome that is a collision (the F learner's own failure).
+CRASHED_OUTCOMES = frozenset({"crashed"})
 
 #: The env's a_L feature value for lane index 0, 1, 2 (0 → −1 left,
 #: 1 → 0 keep, 2 → +1 right). Used to feed a fresh lane decision into F's nodes.
@@ -153,6 +155,14 @@ def slot_outcomes(
     truncated = np.array([str(o) in TRUNCATED_OUTCOMES for o in outcome], dtype=bool)
     final &= was_present
     return final & ~truncated, final & truncated
+
+
+def slot_crashes(info: Mapping[str, Any], was_present: np.ndarray) -> np.ndarray:
+    """[M] bool, the slots on the road before the step that crashed in it."""
+    m = was_present.shape[0]
+    outcome = info.get(INFO_OUTCOME, [""] * m)
+    crashed = np.array([str(o) in CRASHED_OUTCOMES for o in outcome], dtype=bool)
+    return crashed & was_present
 
 
 def slot_rewards(info: Mapping[str, Any], m: int) -> tuple[np.ndarray, np.ndarray]:

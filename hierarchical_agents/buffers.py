@@ -524,7 +524,7 @@ def importance_weighted(
     return (batch.weights * loss(q, target, reduction="none")).mean()
 
 
-_Pending = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+_Pending = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 class StepWriter:
@@ -546,7 +546,11 @@ class StepWriter:
         """Write the snapshot ``obs``, completing the previous step; its index."""
         index = self.buffer.add_observation(obs)
         if self._pending is not None:
-            self.buffer.add_transitions(*self._pending, next_index=index)
+            start, slots, actions, rewards, dones, own_state = self._pending
+            next_index = np.where(own_state, start, index)
+            self.buffer.add_transitions(
+                start, slots, actions, rewards, dones, next_index=next_index
+            )
             self._pending = None
         return index
 
@@ -557,9 +561,25 @@ class StepWriter:
         actions: np.ndarray,
         rewards: np.ndarray,
         dones: np.ndarray,
+        bootstrap_own_state: np.ndarray | None = None,
     ) -> None:
-        """Hold the step's transitions (from snapshot ``index``) until the next."""
-        self._pending = (index, slots, actions, rewards, dones)
+        """Hold the step's transitions (from snapshot ``index``) until the next.
+
+        Args:
+            index: snapshot of the observation the actions were chosen on.
+            slots: [M] bool, which slots hold a transition.
+            actions: [M] actions.
+            rewards: [M] rewards.
+            dones: [M] bool, final outcome (no bootstrap).
+            bootstrap_own_state: [M] bool, slots whose (not done) transition
+                bootstraps from snapshot ``index`` itself, not the next one:
+                the vehicle has left, so the next snapshot does not show it.
+                None: none.
+        """
+        own_state = np.zeros(np.shape(slots), dtype=bool)
+        if bootstrap_own_state is not None:
+            own_state = np.asarray(bootstrap_own_state, dtype=bool)
+        self._pending = (index, slots, actions, rewards, dones, own_state)
 
     def discard(self) -> None:
         """Drop a held step (an interrupted episode)."""

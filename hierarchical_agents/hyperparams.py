@@ -18,7 +18,7 @@ _T = TypeVar("_T")
 TD_LOSSES = {"mse", "huber"}
 """Allowed ``DQNHyperparams.td_loss`` values."""
 
-FIELDS_ADDED_LATER: dict[str, Any] = {"n_steps": 1}
+FIELDS_ADDED_LATER: dict[str, Any] = {"n_steps": 1, "bootstrap_at_trip_end": False}
 """Hyperparameters added after benchmark folders began to record them, each
 with the value the code before it behaved as: a recorded group that lacks one
 was run at that value (``benchmark.cell`` matches it so)."""
@@ -143,6 +143,14 @@ class DDPGHyperparams:
         priority_after_exploration: with α > 0, draw uniformly until the σ
             schedule ends (``noise_steps``) and by priority from then on; the
             priorities are kept up to date from the first draw.
+        bootstrap_at_trip_end: a trip that ends without a crash (the exit or
+            a missed exit, outcomes of the L task) bootstraps the critic's
+            target from the CAV's last state, r + γ Q'(g, μ'(g)), as a time
+            limit does, instead of ending the return. F's per-step reward is
+            positive while the CAV drives in its lane's speed range, so a
+            return that ends at the exit pays F for delaying it; not in the
+            paper, which does not say how F's returns end (False, the default:
+            every final outcome is terminal).
     """
 
     actor_learning_rate: float = 2.5e-5
@@ -163,6 +171,7 @@ class DDPGHyperparams:
     priority_exponent: float = 0.0
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
+    bootstrap_at_trip_end: bool = False
 
     def draws_uniformly(self, step: int) -> bool:
         """Whether a prioritised buffer draws uniformly at ``step`` [env steps]."""

@@ -29,6 +29,7 @@ from hierarchical_agents.adapter import (
     DecisionTracker,
     lane_command_column,
     lane_decisions,
+    slot_crashes,
     slot_outcomes,
     slot_rewards,
     with_lane_command,
@@ -217,7 +218,11 @@ class PAH(CAVAlgorithm):
 
         r_l, r_f = slot_rewards(info, self.n_cavs)
         terminal, _ = slot_outcomes(info, present)
-        self._follow_writer.step(f_index, present, accel, r_f, terminal)
+        follow_done, bootstrap = terminal, None
+        if self.follow_params.bootstrap_at_trip_end:
+            follow_done = slot_crashes(info, present)
+            bootstrap = terminal & ~follow_done
+        self._follow_writer.step(f_index, present, accel, r_f, follow_done, bootstrap)
         self._store_lane(obs, lane, decided, r_l, terminal, present)
         self._deciding = lane_decisions(info, self.n_cavs) & cav_mask(next_obs)
         return next_obs, bool(terminated), bool(truncated), info
