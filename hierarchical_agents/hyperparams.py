@@ -9,6 +9,7 @@ D3QN count env steps (0.1 s). See docs/agents.md for how Table III's two
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -104,6 +105,7 @@ class DQNHyperparams:
         return self.priority_after_exploration and step < self.exploration_steps
 
     def __post_init__(self) -> None:
+        _check_types(self)
         _check_positive(self, "batch_size", "train_freq", "n_steps")
         _check_positive(self, "buffer_size", "exploration_steps", "gradient_steps")
         _check_priorities(self)
@@ -178,9 +180,43 @@ class DDPGHyperparams:
         return self.priority_after_exploration and step < self.noise_steps
 
     def __post_init__(self) -> None:
+        _check_types(self)
         _check_positive(self, "batch_size", "train_freq")
         _check_positive(self, "buffer_size", "noise_steps", "gradient_steps")
         _check_priorities(self)
+
+
+_SCALAR_TYPES: dict[str, type] = {
+    "int": numbers.Integral,
+    "float": numbers.Real,
+    "bool": bool,
+    "str": str,
+}
+"""The numbers module's classes accept NumPy scalars as well."""
+
+
+def _check_types(obj: Any) -> None:
+    """Raise ValueError on a field whose value has the wrong type.
+
+    ``--set`` passes what is not a Python literal as a string, so a check
+    catches ``follow.bootstrap_at_trip_end=true`` (a string, and truthy) where
+    ``True`` was meant, and ``learning_rate=1e-3x``.
+    """
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if field.type == "tuple[int, ...]":
+            items = value if isinstance(value, (tuple, list)) else [None]
+            valid = all(_is(v, numbers.Integral) for v in items)
+        else:
+            valid = _is(value, _SCALAR_TYPES[field.type], field.type == "bool")
+        if not valid:
+            raise ValueError(
+                f"{type(obj).__name__}.{field.name}={value!r}: expected {field.type}"
+            )
+
+
+def _is(value: Any, kind: type, bool_allowed: bool = False) -> bool:
+    return isinstance(value, kind) and (bool_allowed or not isinstance(value, bool))
 
 
 def _check_positive(obj: object, *names: str) -> None:
