@@ -369,6 +369,10 @@ def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):
     proc = _run(tmp_path, "--set", "D3QN:dqn.batch_size=0")  # a value out of range
     assert proc.returncode == 2
     assert "DQNHyperparams.batch_size must be >= 1, got 0" in proc.stderr
+    # Not a Python literal, so a string, and a truthy one: refused by type.
+    proc = _run(tmp_path, "--set", "PAH-DNN:follow.bootstrap_at_trip_end=false")
+    assert proc.returncode == 2
+    assert "bootstrap_at_trip_end='false': expected bool" in proc.stderr
     assert not (tmp_path / "cells").exists()
 
 

@@ -1,7 +1,8 @@
 """A tiny env with MixedAutonomyRamp-v0's observation, action and info contract.
 
 Slot 0 is on the road the whole episode (time-limit truncation, outcome
-"timeout"); slot 1 appears at step 3 and exits at step 20. Each CAV's node
+"timeout"); slot 1 appears at step 3 and exits at step 20 (``leave`` and
+``end_outcome`` set when and how each slot's trip ends). Each CAV's node
 carries the answer to its own task, so a learner that reads the action from the
 right node can solve it:
 
@@ -59,6 +60,7 @@ class FakeRampEnv(gym.Env):
         )
         self.spawn = np.array([0, 3] + [5] * (n_cavs - 2))[:n_cavs]
         self.leave = np.array([episode_steps + 1, 20] + [25] * (n_cavs - 2))[:n_cavs]
+        self.end_outcome = np.array(["exited"] * n_cavs, dtype=object)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -138,7 +140,7 @@ class FakeRampEnv(gym.Env):
         closes = present & (ends | self.decision_due() | truncated)
         reward_l = np.where(closes, self.acc_l, 0.0)
         self.acc_l[closes] = 0.0
-        self.outcome[ends] = "exited"
+        self.outcome[ends] = self.end_outcome[ends]
         if truncated:
             self.outcome[present & ~ends] = "timeout"
         terminated = bool((self.t >= self.leave).all())

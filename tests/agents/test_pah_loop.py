@@ -97,3 +97,35 @@ def test_pah__decision_on_the_final_step_gets_its_own_terminal_transition() -> N
     assert buf.rewards[rows[-1], 1] == float(last_command == target)
     env_total = model.ep_info_buffer[-1]["ep_reward_L"]
     assert buf.rewards[buf.valid].sum() == pytest.approx(env_total)
+
+
+@pytest.mark.parametrize("bootstrap_at_trip_end", [False, True])
+def test_pah__how_f_returns_end_with_the_trip(bootstrap_at_trip_end: bool) -> None:
+    # Slot 0 times out, slot 1 exits at step 20, slot 2 (from step 5) crashes
+    # at step 25. A crash always ends F's return; an exit does only without
+    # bootstrap_at_trip_end, else it bootstraps from the slot's own last
+    # snapshot (the next one no longer shows the CAV).
+    env = FakeRampEnv(n_cavs=3)
+    env.end_outcome[2] = "crashed"
+    model = ha.PAH(
+        env,
+        ha.MLPExtractor,
+        lane={"learning_starts": 10**6},
+        follow={
+            "learning_starts": 10**6,
+            "bootstrap_at_trip_end": bootstrap_at_trip_end,
+        },
+        seed=0,
+    )
+    model.learn(30, progress_bar=False)
+    buf = model.follow_buffer
+    last = {slot: np.flatnonzero(buf.valid[:, slot])[-1] for slot in range(3)}
+    assert last == {0: 29, 1: 19, 2: 24}
+    exit_done, exit_next = buf.dones[19, 1], buf.next_index[19, 1]
+    if bootstrap_at_trip_end:
+        assert (exit_done, exit_next) == (0.0, 19)
+    else:
+        assert (exit_done, exit_next) == (1.0, 20)
+    assert (buf.dones[24, 2], buf.next_index[24, 2]) == (1.0, 25)
+    assert (buf.dones[29, 0], buf.next_index[29, 0]) == (0.0, 30)  # time limit
+    assert buf.dones[buf.valid].sum() == (1 if bootstrap_at_trip_end else 2)

@@ -1,0 +1,32 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
+
+
+@pytest.mark.parametrize(
+    ("cls", "values", "message"),
+    [
+        (DDPGHyperparams, {"bootstrap_at_trip_end": "false"}, "expected bool"),
+        (DDPGHyperparams, {"actor_learning_rate": "1e-3x"}, "expected float"),
+        (DDPGHyperparams, {"batch_size": 64.0}, "expected int"),
+        (DDPGHyperparams, {"priority_after_exploration": 1}, "expected bool"),
+        (DQNHyperparams, {"gamma": True}, "expected float"),
+        (DQNHyperparams, {"net_arch": (64, "a")}, r"expected tuple\[int, \.\.\.\]"),
+        (DQNHyperparams, {"td_loss": 1}, "expected str"),
+    ],
+)
+def test_hyperparams__refuse_a_value_of_the_wrong_type(cls, values, message) -> None:
+    name = next(iter(values))
+    with pytest.raises(ValueError, match=f"{cls.__name__}.{name}=.*{message}"):
+        cls(**values)
+
+
+def test_hyperparams__take_numpy_scalars_ints_for_floats_and_lists() -> None:
+    params = DQNHyperparams(
+        learning_rate=1, exploration_steps=np.int64(500), gamma=np.float32(0.9)
+    )
+    assert params.exploration_steps == 500
+    assert DDPGHyperparams(actor_net_arch=[32, 32]).actor_net_arch == [32, 32]
