@@ -206,6 +206,12 @@ class RampConfig:
         route_features: Add each CAV's distances to the acceleration-lane end
             and to the diverge point to the node features (on by default; not
             in the paper, whose state is ``route_features=False``).
+        route_deadlines_ahead_only: A route feature whose deadline is behind
+            the CAV (the acceleration-lane end, once past it) reads 1, "none
+            ahead", like a deadline farther than its scale; False (the
+            default) keeps the negative distance, clipped to −1, which on the
+            deceleration lane reads as a CAV beyond the acceleration lane's
+            end.
         record_trajectories: Keep every vehicle's (t, x, lane, v) history.
         graph_params: Graph thresholds and weight constants.
         reward: Every reward constant.
@@ -235,6 +241,7 @@ class RampConfig:
     episode_seconds: float = 150.0
     graph: str = "multilevel"
     route_features: bool = True
+    route_deadlines_ahead_only: bool = False
     record_trajectories: bool = False
     graph_params: GraphConfig = field(default_factory=GraphConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -270,7 +277,11 @@ class RampConfig:
         _check_int(self, "lane_decision_interval", 1, None)
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")
-        for name in ("route_features", "record_trajectories"):
+        for name in (
+            "route_features",
+            "route_deadlines_ahead_only",
+            "record_trajectories",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r}: must be a bool")
         for name, cls in (("graph_params", GraphConfig), ("reward", RewardConfig)):

@@ -263,3 +263,28 @@ def test_permuting_hv_slots__permutes_nothing_in_the_observation():
     assert [mapping.get(s, s) for s in order_a[M : M + 5]] == order_b[
         M : M + 5
     ].tolist()
+
+
+@pytest.mark.parametrize("graph", ["multilevel", "basic"])
+def test_route_features__a_deadline_behind_reads_none_ahead_when_asked(graph):
+    # CAV 0 on the deceleration lane (past the merge end), CAV 1 just past it,
+    # CAV 2 still on the acceleration lane.
+    state = make_state(
+        [(0, 800.0, -1, 15.0), (1, 270.0, 0, 20.0), (2, 200.0, -1, 15.0)], []
+    )
+    names = feature_names(graph, True)[1]
+    merge, diverge = names.index("d_merge"), names.index("d_diverge")
+    for ahead_only, passed in ((False, -1.0), (True, 1.0)):
+        cfg = RampConfig(
+            n_cavs=M,
+            max_vehicles=N,
+            graph=graph,
+            route_deadlines_ahead_only=ahead_only,
+        )
+        nodes = observe(state, cfg, command=np.array([1, 1, 1]))["nodes_F"]
+        assert nodes[0, merge] == passed
+        assert nodes[1, merge] == (passed if ahead_only else -10.0 / ROUTE_SCALE)
+        assert nodes[2, merge] == pytest.approx(60.0 / ROUTE_SCALE)  # ahead
+        assert nodes[0, diverge] == pytest.approx(100.0 / ROUTE_SCALE)
+    with pytest.raises(ValueError, match="route_deadlines_ahead_only"):
+        RampConfig(route_deadlines_ahead_only="yes")

@@ -29,7 +29,9 @@ Route features (``cfg.route_features``, off in the paper's setting): two more
 columns on every node matrix (before a_L in ``nodes_F``), the distance of a CAV
 to the end of the acceleration lane and to the diverge point, ``(merge_end − x)
 / ROUTE_SCALE`` and ``(diverge_end − x) / ROUTE_SCALE`` (0 for HVs). They are the
-two deadlines of the task; without them the L network must read them off the
+two deadlines of the task. Past a deadline the distance turns negative
+(clipped to −1); with ``cfg.route_deadlines_ahead_only`` it reads 1 instead
+("none ahead"). Without them the L network must read them off the
 position x / road_length, where the merge end (0.26) and the diverge point (0.9)
 are thin slivers of the input.
 
@@ -225,6 +227,8 @@ def _route_columns(
     table = np.zeros((len(state.x) + 1, len(ROUTE_FEATURES)), np.float32)
     table[:m, 0] = (cfg.merge_end - x) / ROUTE_SCALE
     table[:m, 1] = (cfg.diverge_end - x) / ROUTE_SCALE
+    if cfg.route_deadlines_ahead_only:
+        table[:m][table[:m] < 0.0] = 1.0
     np.clip(table, -1.0, 1.0, out=table)
     return table[np.where(slots < m, slots, -1)]
 
