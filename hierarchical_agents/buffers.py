@@ -565,12 +565,10 @@ class StepWriter:
     ) -> None:
         """Hold the step's transitions (from snapshot ``index``) until the next.
 
+        The arguments but the last are those of
+        ``GraphReplayBuffer.add_transitions``.
+
         Args:
-            index: snapshot of the observation the actions were chosen on.
-            slots: [M] bool, which slots hold a transition.
-            actions: [M] actions.
-            rewards: [M] rewards.
-            dones: [M] bool, final outcome (no bootstrap).
             bootstrap_own_state: [M] bool, slots whose (not done) transition
                 bootstraps from snapshot ``index`` itself, not the next one:
                 the vehicle has left, so the next snapshot does not show it.
