@@ -565,10 +565,12 @@ class StepWriter:
     ) -> None:
         """Hold the step's transitions (from snapshot ``index``) until the next.
 
-        The arguments but the last are those of
-        ``GraphReplayBuffer.add_transitions``.
-
         Args:
+            index: the snapshot the step's actions were chosen on.
+            slots: [M] bool, the slots with a transition in this step.
+            actions: [M] their actions.
+            rewards: [M] their rewards.
+            dones: [M] bool, outcomes that end the return.
             bootstrap_own_state: [M] bool, slots whose (not done) transition
                 bootstraps from snapshot ``index`` itself, not the next one:
                 the vehicle has left, so the next snapshot does not show it.
