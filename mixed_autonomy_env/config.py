@@ -162,6 +162,12 @@ def _check_ranges(ranges: object) -> tuple[tuple[float, float], ...]:
     return pairs
 
 
+CONFIG_FIELDS_ADDED_LATER: dict[str, Any] = {"route_deadlines_ahead_only": False}
+"""``RampConfig`` fields added after benchmark folders began to record the
+resolved config, each with the value the env before it behaved as: a
+recorded config that lacks one was run at that value."""
+
+
 @dataclass(frozen=True)
 class RampConfig:
     """Scenario, vehicles, timing and sub-configs of the on/off-ramp highway.

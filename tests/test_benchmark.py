@@ -359,6 +359,29 @@ def test_settings_conflict__when_a_hyperparameter_default_changes(
     assert conflict is not None and "'buffer_size': 200000" in conflict
 
 
+def test_settings_conflict__none_for_an_env_field_added_later(tmp_path):
+    import json
+
+    from hierarchical_agents.benchmark.cell import (
+        CellSpec,
+        settings_conflict,
+        write_settings,
+    )
+
+    spec = CellSpec("PAH-DNN", 0, str(tmp_path), 3, 1, 1)
+    write_settings(spec)
+    (spec.folder / "checkpoint.zip").write_bytes(b"")  # something to resume
+    path = spec.folder / "settings.json"
+    record = json.loads(path.read_text())
+    # A folder recorded before the field existed (the env then behaved as False).
+    del record["settings"]["env_config"]["route_deadlines_ahead_only"]
+    path.write_text(json.dumps(record))
+    assert settings_conflict(spec) is None
+    asked = dataclasses.replace(spec, env_config={"route_deadlines_ahead_only": True})
+    conflict = settings_conflict(asked)
+    assert conflict is not None and "route_deadlines_ahead_only" in conflict
+
+
 def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):
     proc = _run(tmp_path, "--set", "PAH-DNN:lane.bufer_size=5")
     assert proc.returncode == 2

@@ -85,6 +85,7 @@ from hierarchical_agents.registry import (
     resolved_overrides,
 )
 from mixed_autonomy_env import MixedAutonomyRampEnv, make_config
+from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
 from mixed_autonomy_env.scripted import ScriptedPolicy
 
 
@@ -212,6 +213,10 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
         wanted.pop("overrides", None)
     else:
         _fill_fields_added_later(recorded.get("overrides"), wanted["overrides"])
+    for key in ("env_config", "train_env_config"):
+        if isinstance(recorded.get(key), dict):
+            for name, value in CONFIG_FIELDS_ADDED_LATER.items():
+                recorded[key].setdefault(name, value)
     return {
         k: (recorded.get(k), wanted.get(k))
         for k in sorted({*recorded, *wanted})
