@@ -332,20 +332,24 @@ def test_cell_settings__record_the_learner_hyperparameters_resolved():
         cell_settings(dataclasses.replace(spec, overrides={"lane": {"gama": 0.9}}))
 
 
-def test_settings_conflict__when_a_hyperparameter_default_changes(
-    tmp_path, monkeypatch
-):
-    from hierarchical_agents.benchmark.cell import (
-        CellSpec,
-        settings_conflict,
-        write_settings,
-    )
-    from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
-    from hierarchical_agents.pah import PAH
+def _resumable_cell(tmp_path):
+    """A PAH-DNN cell folder with its settings and a checkpoint to resume."""
+    from hierarchical_agents.benchmark.cell import CellSpec, write_settings
 
     spec = CellSpec("PAH-DNN", 0, str(tmp_path), 3, 1, 1)
     write_settings(spec)
     (spec.folder / "checkpoint.zip").write_bytes(b"")  # something to resume
+    return spec
+
+
+def test_settings_conflict__when_a_hyperparameter_default_changes(
+    tmp_path, monkeypatch
+):
+    from hierarchical_agents.benchmark.cell import settings_conflict
+    from hierarchical_agents.hyperparams import DDPGHyperparams, DQNHyperparams
+    from hierarchical_agents.pah import PAH
+
+    spec = _resumable_cell(tmp_path)
     assert settings_conflict(spec) is None
 
     @dataclasses.dataclass(frozen=True)
@@ -362,15 +366,9 @@ def test_settings_conflict__when_a_hyperparameter_default_changes(
 def test_settings_conflict__none_for_an_env_field_added_later(tmp_path):
     import json
 
-    from hierarchical_agents.benchmark.cell import (
-        CellSpec,
-        settings_conflict,
-        write_settings,
-    )
+    from hierarchical_agents.benchmark.cell import settings_conflict
 
-    spec = CellSpec("PAH-DNN", 0, str(tmp_path), 3, 1, 1)
-    write_settings(spec)
-    (spec.folder / "checkpoint.zip").write_bytes(b"")  # something to resume
+    spec = _resumable_cell(tmp_path)
     path = spec.folder / "settings.json"
     record = json.loads(path.read_text())
     # A folder recorded before the field existed (the env then behaved as False).

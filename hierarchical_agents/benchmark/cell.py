@@ -212,11 +212,16 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
         recorded.pop("overrides", None)
         wanted.pop("overrides", None)
     else:
-        _fill_fields_added_later(recorded.get("overrides"), wanted["overrides"])
+        recorded_groups = recorded.get("overrides")
+        for group, params in wanted["overrides"].items():
+            if isinstance(recorded_groups, dict):
+                _fill_fields_added_later(
+                    recorded_groups.get(group), params, FIELDS_ADDED_LATER
+                )
     for key in ("env_config", "train_env_config"):
-        if isinstance(recorded.get(key), dict):
-            for name, value in CONFIG_FIELDS_ADDED_LATER.items():
-                recorded[key].setdefault(name, value)
+        _fill_fields_added_later(
+            recorded.get(key), wanted.get(key), CONFIG_FIELDS_ADDED_LATER
+        )
     return {
         k: (recorded.get(k), wanted.get(k))
         for k in sorted({*recorded, *wanted})
@@ -224,21 +229,21 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
     }
 
 
-def _fill_fields_added_later(recorded: Any, wanted: dict[str, Any]) -> None:
-    """Give ``recorded``'s hyperparameter groups the fields added since.
+def _fill_fields_added_later(
+    recorded: Any, wanted: Any, added_later: dict[str, Any]
+) -> None:
+    """Give a recorded settings group the fields ``wanted`` has that it lacks.
 
-    A folder recorded before a hyperparameter existed (``FIELDS_ADDED_LATER``)
-    ran at the value the code then behaved as, so it still matches a run that
-    asks for that value.
+    A folder recorded before a field existed (``added_later``: the learners'
+    ``FIELDS_ADDED_LATER``, the env's ``CONFIG_FIELDS_ADDED_LATER``) ran at the
+    value the code then behaved as, so it still matches a run that asks for
+    that value.
     """
-    if not isinstance(recorded, dict):
+    if not (isinstance(recorded, dict) and isinstance(wanted, dict)):
         return
-    for group, params in wanted.items():
-        old = recorded.get(group)
-        if isinstance(params, dict) and isinstance(old, dict):
-            for name, value in FIELDS_ADDED_LATER.items():
-                if name in params:
-                    old.setdefault(name, value)
+    for name, value in added_later.items():
+        if name in wanted:
+            recorded.setdefault(name, value)
 
 
 def settings_match(spec: CellSpec) -> bool:
