@@ -147,22 +147,25 @@ def slot_outcomes(
         missed_exit, crashed) end the slot's return; truncated ones (timeout)
         are bootstrapped.
     """
-    m = was_present.shape[0]
-    outcome = np.asarray(info.get(INFO_OUTCOME, [""] * m), dtype=object)
-    final = np.array([str(o) not in LIVE_OUTCOMES for o in outcome], dtype=bool)
+    outcome = _slot_outcome_names(info, was_present.shape[0])
+    final = np.array([o not in LIVE_OUTCOMES for o in outcome], dtype=bool)
     if INFO_DONE_SLOTS in info:
         final |= np.asarray(info[INFO_DONE_SLOTS], dtype=bool)
-    truncated = np.array([str(o) in TRUNCATED_OUTCOMES for o in outcome], dtype=bool)
+    truncated = np.array([o in TRUNCATED_OUTCOMES for o in outcome], dtype=bool)
     final &= was_present
     return final & ~truncated, final & truncated
 
 
 def slot_crashes(info: Mapping[str, Any], was_present: np.ndarray) -> np.ndarray:
     """[M] bool, the slots on the road before the step that crashed in it."""
-    m = was_present.shape[0]
-    outcome = info.get(INFO_OUTCOME, [""] * m)
-    crashed = np.array([str(o) in CRASHED_OUTCOMES for o in outcome], dtype=bool)
+    outcome = _slot_outcome_names(info, was_present.shape[0])
+    crashed = np.array([o in CRASHED_OUTCOMES for o in outcome], dtype=bool)
     return crashed & was_present
+
+
+def _slot_outcome_names(info: Mapping[str, Any], m: int) -> list[str]:
+    """Each slot's outcome in this step as a string ("" where info has none)."""
+    return [str(o) for o in info.get(INFO_OUTCOME, [""] * m)]
 
 
 def slot_rewards(info: Mapping[str, Any], m: int) -> tuple[np.ndarray, np.ndarray]:

@@ -207,8 +207,13 @@ def _check_types(obj: Any) -> None:
         if field.type == "tuple[int, ...]":
             items = value if isinstance(value, (tuple, list)) else [None]
             valid = all(_is(v, numbers.Integral) for v in items)
-        else:
+        elif field.type in _SCALAR_TYPES:
             valid = _is(value, _SCALAR_TYPES[field.type], field.type == "bool")
+        else:
+            raise TypeError(
+                f"{type(obj).__name__}.{field.name}: no type check for a field "
+                f"annotated {field.type!r}; add it to _check_types"
+            )
         if not valid:
             raise ValueError(
                 f"{type(obj).__name__}.{field.name}={value!r}: expected {field.type}"

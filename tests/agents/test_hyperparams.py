@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -30,3 +32,12 @@ def test_hyperparams__take_numpy_scalars_ints_for_floats_and_lists() -> None:
     )
     assert params.exploration_steps == 500
     assert DDPGHyperparams(actor_net_arch=[32, 32]).actor_net_arch == [32, 32]
+
+
+def test_hyperparams__a_field_type_without_a_check_is_a_clear_error() -> None:
+    @dataclasses.dataclass(frozen=True)
+    class WithOptional(DQNHyperparams):
+        extra: float | None = None
+
+    with pytest.raises(TypeError, match="WithOptional.extra: no type check"):
+        WithOptional()
