@@ -162,7 +162,10 @@ def _check_ranges(ranges: object) -> tuple[tuple[float, float], ...]:
     return pairs
 
 
-CONFIG_FIELDS_ADDED_LATER: dict[str, Any] = {"route_deadlines_ahead_only": False}
+CONFIG_FIELDS_ADDED_LATER: dict[str, Any] = {
+    "route_deadlines_ahead_only": False,
+    "route_feature_scale": 250.0,
+}
 """``RampConfig`` fields added after benchmark folders began to record the
 resolved config, each with the value the env before it behaved as: a
 recorded config that lacks one was run at that value."""
@@ -218,6 +221,8 @@ class RampConfig:
             default) keeps the negative distance, clipped to −1, which on the
             deceleration lane reads as a CAV beyond the acceleration lane's
             end.
+        route_feature_scale: Distance that a route feature of 1 stands for;
+            a deadline farther ahead reads 1 [m].
         record_trajectories: Keep every vehicle's (t, x, lane, v) history.
         graph_params: Graph thresholds and weight constants.
         reward: Every reward constant.
@@ -248,6 +253,7 @@ class RampConfig:
     graph: str = "multilevel"
     route_features: bool = True
     route_deadlines_ahead_only: bool = False
+    route_feature_scale: float = 250.0
     record_trajectories: bool = False
     graph_params: GraphConfig = field(default_factory=GraphConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -281,6 +287,7 @@ class RampConfig:
         if self.cav_safe_braking is not None:
             _check_float(self, "cav_safe_braking", 0.0, 20.0, strict=True)
         _check_int(self, "lane_decision_interval", 1, None)
+        _check_float(self, "route_feature_scale", 1.0, self.road_length)
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")
         for name in (

@@ -12,7 +12,6 @@ from mixed_autonomy_env.observation import (
     BASIC_FEATURES,
     F_FEATURES,
     L_FEATURES,
-    ROUTE_SCALE,
     build_observation,
     feature_names,
     node_slots,
@@ -24,6 +23,7 @@ from mixed_autonomy_env.sim.state import TrafficState
 M, N = 3, 10
 # The paper's features (route features are on by default, tested on their own).
 ML = RampConfig(n_cavs=M, max_vehicles=N, route_features=False)
+SCALE = RampConfig().route_feature_scale  # [m], a route feature of 1
 BASIC = RampConfig(n_cavs=M, max_vehicles=N, graph="basic", route_features=False)
 
 
@@ -177,10 +177,10 @@ def test_route_features__distances_to_the_merge_end_and_the_diverge(graph):
     ):
         nodes = obs[key]
         merge, diverge = names.index("d_merge"), names.index("d_diverge")
-        assert nodes[0, merge] == pytest.approx((260.0 - 135.0) / ROUTE_SCALE)
+        assert nodes[0, merge] == pytest.approx((260.0 - 135.0) / SCALE)
         assert nodes[0, diverge] == 1.0  # 765 m away: clipped
         assert nodes[1, merge] == -1.0  # long past the merge end
-        assert nodes[1, diverge] == pytest.approx(100.0 / ROUTE_SCALE)
+        assert nodes[1, diverge] == pytest.approx(100.0 / SCALE)
         assert not nodes[node_of(state, 5), [merge, diverge]].any()  # HV
         assert not nodes[2].any()  # absent CAV slot
     # The other features are untouched; a_L stays last in nodes_F.
@@ -266,6 +266,24 @@ def test_permuting_hv_slots__permutes_nothing_in_the_observation():
 
 
 @pytest.mark.parametrize("graph", ["multilevel", "basic"])
+def test_route_features__scale_with_route_feature_scale(graph):
+    state = make_state([(0, 500.0, 2, 25.0), (1, 160.0, -1, 15.0)], [])
+    names = feature_names(graph, True)[0]
+    merge, diverge = names.index("d_merge"), names.index("d_diverge")
+    for scale in (250.0, 500.0):
+        cfg = RampConfig(
+            n_cavs=M, max_vehicles=N, graph=graph, route_feature_scale=scale
+        )
+        nodes = observe(state, cfg, command=np.array([1, 1, 1]))["nodes_L"]
+        assert nodes[0, diverge] == pytest.approx(min(400.0 / scale, 1.0))
+        assert nodes[0, merge] == pytest.approx(max(-240.0 / scale, -1.0))
+        assert nodes[1, merge] == pytest.approx(100.0 / scale)
+    for bad in (0.0, 2000.0, "far"):
+        with pytest.raises(ValueError, match="route_feature_scale"):
+            RampConfig(route_feature_scale=bad)
+
+
+@pytest.mark.parametrize("graph", ["multilevel", "basic"])
 def test_route_features__a_deadline_behind_reads_none_ahead_when_asked(graph):
     # CAV 0 on the deceleration lane (past the merge end), CAV 1 just past it,
     # CAV 2 still on the acceleration lane.
@@ -283,8 +301,8 @@ def test_route_features__a_deadline_behind_reads_none_ahead_when_asked(graph):
         )
         nodes = observe(state, cfg, command=np.array([1, 1, 1]))["nodes_F"]
         assert nodes[0, merge] == passed
-        assert nodes[1, merge] == (passed if ahead_only else -10.0 / ROUTE_SCALE)
-        assert nodes[2, merge] == pytest.approx(60.0 / ROUTE_SCALE)  # ahead
-        assert nodes[0, diverge] == pytest.approx(100.0 / ROUTE_SCALE)
+        assert nodes[1, merge] == (passed if ahead_only else -10.0 / SCALE)
+        assert nodes[2, merge] == pytest.approx(60.0 / SCALE)  # ahead
+        assert nodes[0, diverge] == pytest.approx(100.0 / SCALE)
     with pytest.raises(ValueError, match="route_deadlines_ahead_only"):
         RampConfig(route_deadlines_ahead_only="yes")

@@ -28,7 +28,8 @@ CAV ← any vehicle on the same or an adjacent lane with ``Δd < basic_distance`
 Route features (``cfg.route_features``, off in the paper's setting): two more
 columns on every node matrix (before a_L in ``nodes_F``), the distance of a CAV
 to the end of the acceleration lane and to the diverge point, ``(merge_end − x)
-/ ROUTE_SCALE`` and ``(diverge_end − x) / ROUTE_SCALE`` (0 for HVs). They are the
+/ s`` and ``(diverge_end − x) / s`` with ``s = cfg.route_feature_scale`` (0 for
+HVs). They are the
 two deadlines of the task. Past a deadline the distance turns negative
 (clipped to −1); with ``cfg.route_deadlines_ahead_only`` it reads 1 instead
 ("none ahead"). Without them the L network must read them off the
@@ -66,8 +67,6 @@ BASIC_FEATURES = ("V", "X", "Y", "R", "L", "I", *KAPPA_FEATURES)
 """Columns of both node matrices in basic mode."""
 ROUTE_FEATURES = ("d_merge", "d_diverge")
 """Route columns (``cfg.route_features``): distances to the two deadlines."""
-ROUTE_SCALE = 250.0
-"""Distance [m] that a route feature of 1 stands for (farther clips to 1)."""
 SEGMENTS = ("on_ramp", "merge", "main", "diverge", "downstream")
 """Road segments of feature R, upstream to downstream (id = index)."""
 
@@ -225,8 +224,8 @@ def _route_columns(
     m = cfg.n_cavs
     x = state.x[:m]
     table = np.zeros((len(state.x) + 1, len(ROUTE_FEATURES)), np.float32)
-    table[:m, 0] = (cfg.merge_end - x) / ROUTE_SCALE
-    table[:m, 1] = (cfg.diverge_end - x) / ROUTE_SCALE
+    table[:m, 0] = (cfg.merge_end - x) / cfg.route_feature_scale
+    table[:m, 1] = (cfg.diverge_end - x) / cfg.route_feature_scale
     if cfg.route_deadlines_ahead_only:
         table[:m][table[:m] < 0.0] = 1.0
     np.clip(table, -1.0, 1.0, out=table)
