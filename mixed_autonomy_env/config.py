@@ -287,7 +287,7 @@ class RampConfig:
         if self.cav_safe_braking is not None:
             _check_float(self, "cav_safe_braking", 0.0, 20.0, strict=True)
         _check_int(self, "lane_decision_interval", 1, None)
-        _check_float(self, "route_feature_scale", 1.0, self.road_length)
+        _check_float(self, "route_feature_scale", 1.0, 1e5)
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")
         for name in (

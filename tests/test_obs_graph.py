@@ -278,7 +278,7 @@ def test_route_features__scale_with_route_feature_scale(graph):
         assert nodes[0, diverge] == pytest.approx(min(400.0 / scale, 1.0))
         assert nodes[0, merge] == pytest.approx(max(-240.0 / scale, -1.0))
         assert nodes[1, merge] == pytest.approx(100.0 / scale)
-    for bad in (0.0, 2000.0, "far"):
+    for bad in (0.0, -250.0, "far"):
         with pytest.raises(ValueError, match="route_feature_scale"):
             RampConfig(route_feature_scale=bad)
 
