@@ -125,12 +125,21 @@ class GDDQN:
         Returns:
             [M] int64 action indices (each slot explores independently).
         """
-        greedy = self.q_net(obs)[0].argmax(dim=-1).cpu().numpy()
+        greedy = self.q_values(obs).argmax(axis=-1)
         if epsilon <= 0.0:
             return greedy
         explore = rng.random(greedy.shape[0]) < epsilon
         random = rng.integers(0, self.n_actions, size=greedy.shape[0])
         return np.where(explore, random, greedy)
+
+    @torch.inference_mode()
+    def q_values(self, obs: dict[str, Tensor]) -> np.ndarray:
+        """Online Q-values of a batch of one observation.
+
+        Returns:
+            [M, n_actions] float32, one row per CAV slot.
+        """
+        return self.q_net(obs)[0].cpu().numpy()
 
     def train_step(self, batch: GraphReplaySamples) -> tuple[float, np.ndarray]:
         """One gradient step and soft target update.

@@ -213,8 +213,8 @@ def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
         wanted.pop("overrides", None)
     else:
         recorded_groups = recorded.get("overrides")
-        for group, params in wanted["overrides"].items():
-            if isinstance(recorded_groups, dict):
+        if isinstance(recorded_groups, dict):
+            for group, params in wanted["overrides"].items():
                 _fill_fields_added_later(
                     recorded_groups.get(group), params, FIELDS_ADDED_LATER
                 )

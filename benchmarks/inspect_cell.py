@@ -1,0 +1,110 @@
+r"""Where a trained cell's CAVs fail: lane traces, stops and L's Q-values.
+
+Replays the first ``--episodes`` greedy test episodes of one benchmark cell
+(its seeds, env and tested model; see
+``hierarchical_agents.benchmark.diagnostics``) and prints, as markdown:
+
+1. the outcome counts and each trip's lanes along the road (``x:lane`` where
+   the CAV entered each lane; lane -1 is the auxiliary lane, the acceleration
+   lane near the start and the deceleration lane near the end), the failed
+   trips only unless ``--all-trips``;
+2. where stopped CAVs first came to rest;
+3. for a hierarchical learner, L's mean Q-values per lane and position bin
+   between ``--x-from`` and ``--x-to``::
+
+    python benchmarks/inspect_cell.py results/quick/cells/PAH-MLGAT/seed_3 \\
+        --episodes 4 --x-from 400 --x-to 900
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+import torch
+
+from hierarchical_agents.benchmark.diagnostics import (
+    LANE_COMMANDS,
+    Replay,
+    q_values_by_position,
+    replay_cell,
+)
+
+
+def print_trips(record: Replay, all_trips: bool) -> None:
+    """Outcome counts, then one line per (failed) trip."""
+    counts = Counter(t.outcome or "unfinished" for t in record.trips)
+    print(
+        f"{len(record.trips)} trips: "
+        + ", ".join(f"{n} {o}" for o, n in counts.items())
+    )
+    print(
+        "\n| episode | uid | outcome | lanes (x [m]:lane) |\n| --- | --- | --- | --- |"
+    )
+    for t in record.trips:
+        if all_trips or t.outcome != "exited":
+            lanes = " ".join(f"{x:.0f}:{lane}" for x, lane in t.lanes)
+            print(f"| {t.episode} | {t.uid} | {t.outcome} | {lanes} |")
+
+
+def print_stops(record: Replay) -> None:
+    """Where the CAVs that came to rest first stopped."""
+    stopped = [t for t in record.trips if t.stop_x is not None]
+    print(f"\n{len(stopped)} trips came to rest\n")
+    if stopped:
+        print(
+            "| episode | uid | outcome | stopped at x [m] |\n| --- | --- | --- | --- |"
+        )
+        for t in stopped:
+            print(f"| {t.episode} | {t.uid} | {t.outcome} | {t.stop_x:.1f} |")
+
+
+def print_q_values(
+    record: Replay, bin_width: float, x_from: float, x_to: float
+) -> None:
+    """L's mean Q-values per lane and position bin."""
+    if not record.decisions:
+        print("\nno L Q-values: the model is not a hierarchical (PAH) learner")
+        return
+    rows = [
+        r
+        for r in q_values_by_position(record.decisions, bin_width)
+        if x_from <= r["x_from"] and r["x_to"] <= x_to
+    ]
+    q_heads = " | ".join(f"Q {c}" for c in LANE_COMMANDS)
+    shares = " / ".join(LANE_COMMANDS)
+    print(
+        f"\n| lane | x [m] | n | {q_heads} | right − keep | greedy {shares} |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- |"
+    )
+    for r in rows:
+        q = " | ".join(f"{r[f'q_{c}']:.2f}" for c in LANE_COMMANDS)
+        share = " / ".join(f"{r[f'share_{c}']:.2f}" for c in LANE_COMMANDS)
+        print(
+            f"| {r['lane']} | {r['x_from']:.0f}–{r['x_to']:.0f} | {r['n']} | {q} "
+            f"| {r['right_minus_keep']:+.2f} | {share} |"
+        )
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("cell", help="a cell's folder: <out>/cells/<algorithm>/seed_<s>")
+    p.add_argument("--episodes", type=int, default=4, help="test episodes to replay")
+    p.add_argument("--all-trips", action="store_true", help="list exited trips too")
+    p.add_argument("--bin", type=float, default=50.0, help="position bin [m]")
+    p.add_argument("--x-from", type=float, default=0.0, help="first bin's start [m]")
+    p.add_argument(
+        "--x-to", type=float, default=float("inf"), help="last bin's end [m]"
+    )
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    record = replay_cell(args.cell, args.episodes)
+    print_trips(record, args.all_trips)
+    print_stops(record)
+    print_q_values(record, args.bin, args.x_from, args.x_to)
+
+
+if __name__ == "__main__":
+    main()

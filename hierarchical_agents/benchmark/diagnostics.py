@@ -1,0 +1,225 @@
+"""Where a trained cell's CAVs fail: lane traces, stops and L's Q-values by position.
+
+A cell's test reports only shares of outcomes (exit, crash, missed exit,
+timeout). :func:`replay_cell` replays its greedy test episodes (the same seeds,
+env and tested model) and records what the shares leave out:
+
+- each CAV trip's lanes along the road (the position where it entered each
+  lane) and its outcome: a missed exit that stayed in lane 2 reads differently
+  from one that weaved between lanes 1 and 2;
+- where a CAV first came to rest (speed below :data:`STOPPED_SPEED`): the
+  acceleration-lane stall behind a timeout;
+- with a hierarchical learner, the L network's Q-values (left, keep, right) at
+  every lane decision, with the CAV's position and lane:
+  :func:`q_values_by_position` averages them over position bins, which shows
+  where L starts to prefer moving toward the off-ramp.
+
+``benchmarks/inspect_cell.py`` prints the three as tables.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hierarchical_agents.adapter import LIVE_OUTCOMES
+from hierarchical_agents.base import CAVAlgorithm
+from hierarchical_agents.benchmark.profiles import RULE_BASED
+from hierarchical_agents.benchmark.validation import BEST_MODEL_FILE
+from hierarchical_agents.evaluation import TEST_SEED_BASE
+from hierarchical_agents.pah import PAH
+from hierarchical_agents.registry import load_algorithm
+from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
+from mixed_autonomy_env.scripted import ScriptedPolicy
+
+STOPPED_SPEED = 0.5
+"""A CAV below this speed [m/s] counts as stopped."""
+
+LANE_COMMANDS = ("left", "keep", "right")
+"""L's actions in Q-value column order."""
+
+
+@dataclass
+class Trip:
+    """One CAV's drive from entering the road to its outcome.
+
+    Attributes:
+        episode: Index of the test episode.
+        uid: The vehicle's episode-unique id.
+        outcome: ``"exited"``, ``"crashed"``, ``"missed_exit"`` or
+            ``"timeout"``; ``""`` if the episode ended first.
+        lanes: (position [m], lane) where the CAV was first seen in each lane
+            it drove in, in order (lane -1 is the auxiliary lane: the
+            acceleration lane near the start, the deceleration lane near the
+            end).
+        stop_x: Position [m] where it first came to rest; None if it never did.
+    """
+
+    episode: int
+    uid: int
+    outcome: str = ""
+    lanes: list[tuple[float, int]] = field(default_factory=list)
+    stop_x: float | None = None
+
+
+@dataclass(frozen=True)
+class LaneDecision:
+    """L's Q-values at one lane decision of one CAV.
+
+    Attributes:
+        x: The CAV's position [m].
+        lane: Its lane.
+        q_values: [3] Q-values of left, keep, right.
+    """
+
+    x: float
+    lane: int
+    q_values: np.ndarray
+
+
+@dataclass
+class Replay:
+    """What :func:`replay` recorded."""
+
+    trips: list[Trip] = field(default_factory=list)
+    decisions: list[LaneDecision] = field(default_factory=list)
+
+
+def replay(
+    model: CAVAlgorithm | ScriptedPolicy,
+    env: MixedAutonomyRampEnv,
+    seed: int,
+    n_episodes: int,
+) -> Replay:
+    """Run greedy episodes and record trips and (PAH only) L's Q-values.
+
+    Args:
+        model: A trained algorithm, or a rule-based driver.
+        env: Its test env.
+        seed: Episode k is reset with ``seed + k``.
+        n_episodes: Number of episodes.
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    record = Replay()
+    m = model.n_cavs
+    for k in range(n_episodes):
+        obs, info = env.reset(seed=seed + k)
+        open_trips: dict[int, Trip] = {}
+        state: Any = None
+        done = False
+        while not done:
+            sim = env.simulator.state
+            deciding = np.asarray(info["lane_decision"], dtype=bool)
+            for i in np.flatnonzero(sim.active[:m]):
+                _observe(open_trips, k, sim, i)
+            if isinstance(model, PAH) and deciding.any():
+                q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
+                for i in np.flatnonzero(deciding & sim.active[:m]):
+                    record.decisions.append(
+                        LaneDecision(float(sim.x[i]), int(sim.lane[i]), q[i])
+                    )
+            action, state = model.predict(
+                obs, state, deterministic=True, lane_decision=info["lane_decision"]
+            )
+            obs, _, terminated, truncated, info = env.step(action)
+            done = bool(terminated or truncated)
+            for i, outcome in enumerate(info["outcome"]):
+                if outcome not in LIVE_OUTCOMES and i in open_trips:
+                    open_trips[i].outcome = str(outcome)
+                    record.trips.append(open_trips.pop(i))
+        record.trips.extend(open_trips.values())
+    return record
+
+
+def _observe(open_trips: dict[int, Trip], episode: int, sim: Any, i: int) -> None:
+    """Add slot ``i``'s current lane and stop to its open trip."""
+    uid = int(sim.uid[i])
+    trip = open_trips.get(i)
+    if trip is None or trip.uid != uid:
+        trip = open_trips[i] = Trip(episode, uid)
+    lane, x = int(sim.lane[i]), float(sim.x[i])
+    if not trip.lanes or trip.lanes[-1][1] != lane:
+        trip.lanes.append((x, lane))
+    if trip.stop_x is None and sim.speed[i] < STOPPED_SPEED:
+        trip.stop_x = x
+
+
+def q_values_by_position(
+    decisions: list[LaneDecision], bin_width: float = 50.0
+) -> list[dict[str, float]]:
+    """Mean Q-values of the lane decisions per (lane, position bin).
+
+    Args:
+        decisions: From :func:`replay`.
+        bin_width: Width of a position bin [m].
+
+    Returns:
+        One row per lane and bin with decisions, sorted: ``lane``, ``x_from``
+        and ``x_to`` [m], ``n``, the mean Q of each command (``q_left``,
+        ``q_keep``, ``q_right``), ``right_minus_keep`` (mean difference) and
+        ``share_<command>``, how often each command was the greedy one.
+    """
+    if bin_width <= 0:
+        raise ValueError(f"bin_width must be > 0 [m], got {bin_width}")
+    groups: dict[tuple[int, int], list[np.ndarray]] = {}
+    for d in decisions:
+        groups.setdefault((d.lane, int(d.x // bin_width)), []).append(d.q_values)
+    rows = []
+    for (lane, b), values in sorted(groups.items()):
+        q = np.stack(values)
+        greedy = np.bincount(q.argmax(axis=1), minlength=len(LANE_COMMANDS))
+        rows.append(
+            {
+                "lane": lane,
+                "x_from": b * bin_width,
+                "x_to": (b + 1) * bin_width,
+                "n": len(values),
+                **{
+                    f"q_{c}": float(q[:, j].mean()) for j, c in enumerate(LANE_COMMANDS)
+                },
+                "right_minus_keep": float((q[:, 2] - q[:, 1]).mean()),
+                **{
+                    f"share_{c}": float(greedy[j] / len(values))
+                    for j, c in enumerate(LANE_COMMANDS)
+                },
+            }
+        )
+    return rows
+
+
+def load_cell(folder: str | Path) -> tuple[CAVAlgorithm, MixedAutonomyRampEnv, int]:
+    """A finished cell's tested model, its test env and its first test seed.
+
+    The tested model is ``best_model.zip`` where validation chose one, else
+    ``model.zip``; the env is the one the cell's ``settings.json`` records.
+
+    Raises:
+        ValueError: For the rule-based cell (no model) or a folder without a
+            trained model.
+    """
+    folder = Path(folder)
+    settings = json.loads((folder / "settings.json").read_text())["settings"]
+    if settings["algorithm"] == RULE_BASED:
+        raise ValueError(f"{folder} is the rule-based cell: it has no model")
+    path = folder / BEST_MODEL_FILE
+    if not path.exists():
+        path = folder / "model.zip"
+    if not path.exists():
+        raise ValueError(f"{folder} has no trained model (the cell is unfinished)")
+    config = {**CONFIG_FIELDS_ADDED_LATER, **settings["env_config"]}
+    config["record_trajectories"] = False
+    env = MixedAutonomyRampEnv(config=config)
+    model = load_algorithm(str(path), env=env)
+    return model, env, TEST_SEED_BASE + 1000 * int(settings["seed"])
+
+
+def replay_cell(folder: str | Path, n_episodes: int) -> Replay:
+    """:func:`replay` of a cell's first ``n_episodes`` test episodes."""
+    model, env, seed = load_cell(folder)
+    return replay(model, env, seed, n_episodes)

@@ -1,0 +1,158 @@
+"""The cell diagnostics: trips, stops and L's Q-values of a replayed test."""
+
+from __future__ import annotations
+
+from collections import Counter
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hierarchical_agents.benchmark.cell import (
+    CellSpec,
+    read_csv,
+    run_cell,
+    write_settings,
+)
+from hierarchical_agents.benchmark.diagnostics import (
+    LaneDecision,
+    _observe,
+    load_cell,
+    q_values_by_position,
+    replay,
+    replay_cell,
+)
+from hierarchical_agents.evaluation import TEST_SEED_BASE
+from mixed_autonomy_env import MixedAutonomyRampEnv
+from mixed_autonomy_env.scripted import ScriptedPolicy, drive_episode
+
+SHORT = {"episode_seconds": 20.0, "cav_spawn_window": 5.0}
+RATES = {
+    "exited": "success_rate",
+    "crashed": "crash_rate",
+    "missed_exit": "missed_exit_rate",
+    "timeout": "timeout_rate",
+}
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory):
+    spec = CellSpec(
+        "PAH-DNN",
+        seed=1,
+        out_dir=str(tmp_path_factory.mktemp("cell")),
+        train_episodes=1,
+        test_episodes=2,
+        checkpoint_every=1,
+        env_config=SHORT,
+    )
+    result = run_cell(spec)
+    assert result.status == "done", result.error
+    return spec
+
+
+def test_replay_cell__reproduces_the_cells_test_outcomes(cell):
+    record = replay_cell(cell.folder, 2)
+    rows = read_csv(cell.folder / "test_episodes.csv")
+    n_cavs = 5
+    for k, row in enumerate(rows):
+        counts = Counter(t.outcome for t in record.trips if t.episode == k)
+        assert sum(counts.values()) == n_cavs  # every CAV enters in 5 s
+        for outcome, column in RATES.items():
+            assert counts[outcome] / n_cavs == pytest.approx(row[column])
+
+
+def test_replay__records_every_lane_decision_with_ls_q_values(cell):
+    model, env, seed = load_cell(cell.folder)
+    record = replay(model, env, seed, 1)
+    obs, info = env.reset(seed=seed)
+    expected, state, done = [], None, False
+    while not done:
+        deciding = info["lane_decision"] & (obs["cav_mask"] == 1)
+        if deciding.any():
+            q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
+            expected.extend(q[deciding])
+        action, state = model.predict(
+            obs, state, deterministic=True, lane_decision=info["lane_decision"]
+        )
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    assert len(record.decisions) == len(expected) > 0
+    for decision, q in zip(record.decisions, expected, strict=True):
+        np.testing.assert_array_equal(decision.q_values, q)
+
+
+@pytest.mark.parametrize(("plan", "top_lane"), [("slow_lane", 0), ("fast_lane", 2)])
+def test_replay__traces_the_lanes_of_a_rule_based_drivers_trips(plan, top_lane):
+    env = MixedAutonomyRampEnv()
+    policy = ScriptedPolicy(env, plan)
+    record = replay(policy, env, TEST_SEED_BASE, 1)
+    metrics = drive_episode(policy, TEST_SEED_BASE)
+    exited = [t for t in record.trips if t.outcome == "exited"]
+    assert len(record.trips) == 5
+    assert exited
+    assert len(exited) / 5 == pytest.approx(metrics["success_rate"])
+    for trip in exited:
+        lanes = [lane for _, lane in trip.lanes]
+        assert lanes[:2] == [-1, 0] and lanes[-1] == -1  # on-ramp to off-ramp
+        assert all(abs(b - a) == 1 for a, b in zip(lanes, lanes[1:], strict=False))
+        xs = [x for x, _ in trip.lanes]
+        assert xs == sorted(xs) and xs[0] == 0.0
+    assert max(lane for t in exited for _, lane in t.lanes) == top_lane
+    assert record.decisions == []  # no L network
+
+
+def test_observe__keeps_the_first_stop_and_a_new_trip_per_vehicle():
+    trips: dict = {}
+
+    def see(uid: int, x: float, lane: int, speed: float) -> None:
+        sim = SimpleNamespace(
+            uid=np.array([uid]),
+            x=np.array([x]),
+            lane=np.array([lane]),
+            speed=np.array([speed]),
+        )
+        _observe(trips, 0, sim, 0)
+
+    see(7, 100.0, 0, 10.0)
+    see(7, 150.0, 0, 0.4)  # below STOPPED_SPEED
+    see(7, 151.0, 1, 0.0)
+    first = trips[0]
+    assert first.stop_x == 150.0
+    assert first.lanes == [(100.0, 0), (151.0, 1)]
+    see(8, 0.0, -1, 20.0)  # the slot's next CAV
+    assert trips[0].uid == 8 and trips[0].stop_x is None
+
+
+def test_load_cell__refuses_the_rule_based_cell_and_an_unfinished_one(tmp_path):
+    spec = CellSpec("Rule-based", 0, str(tmp_path), 0, 1, 1, env_config=SHORT)
+    assert run_cell(spec).status == "done"
+    with pytest.raises(ValueError, match="rule-based"):
+        load_cell(spec.folder)
+    unfinished = CellSpec("PAH-DNN", 0, str(tmp_path), 1, 1, 1, env_config=SHORT)
+    write_settings(unfinished)
+    with pytest.raises(ValueError, match="no trained model"):
+        load_cell(unfinished.folder)
+
+
+def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
+    decisions = [
+        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0])),
+        LaneDecision(449.0, 2, np.array([1.0, 1.0, 4.0])),
+        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0])),
+        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0])),
+    ]
+    rows = q_values_by_position(decisions, bin_width=50.0)
+    assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
+        (1, 400.0, 1),
+        (2, 400.0, 2),
+        (2, 450.0, 1),
+    ]
+    lane2 = rows[1]
+    assert lane2["x_to"] == 450.0
+    assert (lane2["q_left"], lane2["q_keep"], lane2["q_right"]) == (1.0, 2.0, 3.0)
+    assert lane2["right_minus_keep"] == pytest.approx(1.0)  # (-1 + 3) / 2
+    assert (lane2["share_keep"], lane2["share_right"]) == (0.5, 0.5)
+    assert rows[0]["share_left"] == 1.0
+    with pytest.raises(ValueError, match="bin_width"):
+        q_values_by_position(decisions, bin_width=0.0)
