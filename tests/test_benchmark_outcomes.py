@@ -65,3 +65,31 @@ def test_outcome_rows__name_the_validation_selected_models():
     markdown = to_markdown([row])
     assert "tested model [episode]" in markdown and "| 1: 700 |" in markdown
     assert to_csv([row]).splitlines()[2].endswith(",700")
+
+
+def test_outcome_rows__compare_each_row_with_the_reference_paired_by_seed():
+    tests = {
+        "A": {0: [_episode(0.9, 0.1)], 1: [_episode(0.7, 0.3)], 2: [_episode(1.0, 0)]},
+        "B": {5: [_episode(0.5, 0.5)]},
+        "Rule-based": {0: [_episode(1.0, 0.0)], 1: [_episode(0.8, 0.2)]},
+    }
+    a, b, rule = outcome_rows(tests, reference="Rule-based")
+    paired = a["vs_reference"]
+    assert paired["seeds"] == [0, 1]  # seed 2 has no rule-based cell
+    assert paired["per_seed"] == pytest.approx([-0.1, -0.1])
+    assert paired["mean"] == pytest.approx(-0.1)
+    assert paired["ci95"] == pytest.approx(0.0, abs=1e-12)
+    assert b["vs_reference"] is None and rule["vs_reference"] is None
+    markdown = to_markdown([a, b, rule], "Rule-based")
+    assert "exit − Rule-based [points]" in markdown
+    assert "| -10.0 ± 0.0 (2 seeds) |" in markdown
+    assert markdown.count("| – |") == 2
+    assert "same test episodes" in markdown
+    assert "exit − " not in to_markdown(outcome_rows(tests))  # no reference
+
+
+def test_outcome_rows__without_the_reference_row_compare_nothing():
+    tests = {"A": {0: [_episode(0.9, 0.1)]}}
+    (row,) = outcome_rows(tests, reference="Rule-based")
+    assert row["vs_reference"] is None
+    assert "exit − " not in to_markdown([row], "Rule-based")

@@ -42,6 +42,7 @@ def confidence_interval(values: Sequence[float], level: float = 0.95) -> float:
 def outcome_rows(
     tests: Mapping[str, Mapping[int, Sequence[Mapping[str, float]]]],
     selected: Mapping[str, Mapping[int, int]] | None = None,
+    reference: str | None = None,
 ) -> list[dict]:
     """One row per algorithm: per-seed success, its mean and CI, outcome shares.
 
@@ -50,13 +51,20 @@ def outcome_rows(
         selected: ``{algorithm: {seed: training episodes of the tested
             model}}`` for the cells that tested a validation-selected model
             (the others tested their final model).
+        reference: An algorithm of ``tests`` (the rule-based row) that every
+            other row is compared with, paired by seed: a seed's cells share
+            their test episodes, so the difference of their exit shares is
+            free of the episodes' own spread.
 
     Returns:
         Rows with ``algorithm``, ``seeds``, ``per_seed`` (each seed's
         :func:`seed_means`), ``success_per_seed``, ``success_mean``,
         ``success_ci95``, the mean of each outcome share over the seeds
-        (``crash_rate``, ...) and ``selected_per_seed`` (the tested model's
-        episodes, None for a final model).
+        (``crash_rate``, ...), ``selected_per_seed`` (the tested model's
+        episodes, None for a final model) and, with a reference, ``vs_reference``:
+        None for the reference itself and for a row without a seed in common
+        with it, else the shared ``seeds``, the ``per_seed`` differences of
+        the exit share (row − reference) and their ``mean`` and ``ci95``.
     """
     selected = selected or {}
     rows = []
@@ -77,7 +85,43 @@ def outcome_rows(
         for key in OUTCOMES:
             row[key] = float(np.mean([m[key] for m in means]))
         rows.append(row)
+    if reference is not None:
+        for row in rows:
+            row["vs_reference"] = _paired(row, tests, reference)
     return rows
+
+
+def _paired(
+    row: Mapping,
+    tests: Mapping[str, Mapping[int, Sequence[Mapping[str, float]]]],
+    reference: str,
+) -> dict | None:
+    """The row's exit share minus the reference's, seed by seed."""
+    if row["algorithm"] == reference or reference not in tests:
+        return None
+    theirs = tests[reference]
+    seeds = [s for s in row["seeds"] if s in theirs]
+    if not seeds:
+        return None
+    ours = dict(zip(row["seeds"], row["success_per_seed"], strict=True))
+    diffs = [ours[s] - seed_means(theirs[s])["success_rate"] for s in seeds]
+    return {
+        "seeds": seeds,
+        "per_seed": diffs,
+        "mean": float(np.mean(diffs)),
+        "ci95": confidence_interval(diffs),
+    }
+
+
+def _versus(paired: Mapping | None) -> str:
+    """``mean ± CI (n seeds)`` of a paired difference [points], or ``–``."""
+    if paired is None:
+        return "–"
+    n = len(paired["seeds"])
+    text = f"{100 * paired['mean']:+.1f}"
+    if np.isfinite(paired["ci95"]):
+        text += f" ± {100 * paired['ci95']:.1f}"
+    return text + f" ({n} seed{'s' if n > 1 else ''})"
 
 
 def _selected(row: Mapping) -> str:
@@ -93,18 +137,26 @@ def _selected(row: Mapping) -> str:
     return ", ".join(pairs) if pairs else "–"
 
 
-def to_markdown(rows: Sequence[Mapping]) -> str:
+def to_markdown(rows: Sequence[Mapping], reference: str | None = None) -> str:
     """The outcome table as Markdown (shares in %).
 
-    When a cell tested a validation-selected model, a last column names the
+    With ``reference`` (the name :func:`outcome_rows` compared the rows with)
+    and a row compared, a column gives each row's exit share minus the
+    reference's, paired by seed [points], with a legend under the table. When
+    a cell tested a validation-selected model, a last column names the
     training episodes of each seed's tested model.
     """
     with_selection = any(
         e is not None for row in rows for e in row["selected_per_seed"]
     )
+    with_reference = reference is not None and any(
+        row.get("vs_reference") is not None for row in rows
+    )
     head = ["Algorithm", "exit per seed", "exit mean ± 95 % CI"] + [
         HEADERS[k] for k in OUTCOMES[1:]
     ]
+    if with_reference:
+        head.append(f"exit − {reference} [points]")
     if with_selection:
         head.append("tested model [episode]")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -119,9 +171,17 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
         cells = [row["algorithm"], per_seed, mean] + [
             f"{100 * row[k]:.1f} %" for k in OUTCOMES[1:]
         ]
+        if with_reference:
+            cells.append(_versus(row.get("vs_reference")))
         if with_selection:
             cells.append(_selected(row))
         lines.append("| " + " | ".join(cells) + " |")
+    if with_reference:
+        lines.append(
+            f"\nexit − {reference}: each seed's exit share minus the "
+            f"{reference} row's on the same test episodes, mean ± Student's t "
+            "95 % interval over the seeds both rows have."
+        )
     return "\n".join(lines) + "\n"
 
 

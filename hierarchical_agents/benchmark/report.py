@@ -9,6 +9,7 @@ import numpy as np
 
 from hierarchical_agents.benchmark import figures, outcomes, stability, table
 from hierarchical_agents.benchmark.cell import TEST_FILE, CellSpec, read_csv
+from hierarchical_agents.benchmark.profiles import RULE_BASED
 from hierarchical_agents.benchmark.storage import read_json, write_text
 from mixed_autonomy_env.config import make_config
 
@@ -69,9 +70,9 @@ def write_report(
         table.improvements_to_csv(table.improvement_rows(rows)),
     )
     write_text(files["table_md"], table.to_markdown(rows))
-    outcome_rows = outcomes.outcome_rows(by_seed, selected)
+    outcome_rows = outcomes.outcome_rows(by_seed, selected, RULE_BASED)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
-    write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows))
+    write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows, RULE_BASED))
     stability_rows = stability.stability_rows(logs)
     write_text(files["stability_csv"], stability.to_csv(stability_rows))
     write_text(files["stability_md"], stability.to_markdown(stability_rows))
