@@ -217,12 +217,14 @@ class RampConfig:
             in the paper, whose state is ``route_features=False``).
         route_deadlines_ahead_only: A route feature whose deadline is behind
             the CAV (the acceleration-lane end, once past it) reads 1, "none
-            ahead", like a deadline farther than its scale; False (the
-            default) keeps the negative distance, clipped to −1, which on the
+            ahead", like a deadline farther than its scale (the default);
+            False keeps the negative distance, clipped to −1, which on the
             deceleration lane reads as a CAV beyond the acceleration lane's
-            end.
+            end (the v0.3 features).
         route_feature_scale: Distance that a route feature of 1 stands for;
-            a deadline farther ahead reads 1 [m].
+            a deadline farther ahead reads 1 [m] (500 by default, so that
+            d_diverge falls along the stretch where a CAV leaves the fast
+            lane; the v0.3 features used 250).
         record_trajectories: Keep every vehicle's (t, x, lane, v) history.
         graph_params: Graph thresholds and weight constants.
         reward: Every reward constant.
@@ -252,8 +254,8 @@ class RampConfig:
     episode_seconds: float = 150.0
     graph: str = "multilevel"
     route_features: bool = True
-    route_deadlines_ahead_only: bool = False
-    route_feature_scale: float = 250.0
+    route_deadlines_ahead_only: bool = True
+    route_feature_scale: float = 500.0
     record_trajectories: bool = False
     graph_params: GraphConfig = field(default_factory=GraphConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

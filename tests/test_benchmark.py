@@ -371,13 +371,16 @@ def test_settings_conflict__none_for_an_env_field_added_later(tmp_path):
     spec = _resumable_cell(tmp_path)
     path = spec.folder / "settings.json"
     record = json.loads(path.read_text())
-    # A folder recorded before the field existed (the env then behaved as False).
+    # A folder recorded before the fields existed: the env then behaved as
+    # route_deadlines_ahead_only=False, route_feature_scale=250.
     del record["settings"]["env_config"]["route_deadlines_ahead_only"]
+    del record["settings"]["env_config"]["route_feature_scale"]
     path.write_text(json.dumps(record))
-    assert settings_conflict(spec) is None
-    asked = dataclasses.replace(spec, env_config={"route_deadlines_ahead_only": True})
-    conflict = settings_conflict(asked)
+    then = {"route_deadlines_ahead_only": False, "route_feature_scale": 250.0}
+    assert settings_conflict(dataclasses.replace(spec, env_config=then)) is None
+    conflict = settings_conflict(spec)  # today's defaults: True, 500 m
     assert conflict is not None and "route_deadlines_ahead_only" in conflict
+    assert "route_feature_scale" in conflict
 
 
 def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):

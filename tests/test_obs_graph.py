@@ -179,7 +179,7 @@ def test_route_features__distances_to_the_merge_end_and_the_diverge(graph):
         merge, diverge = names.index("d_merge"), names.index("d_diverge")
         assert nodes[0, merge] == pytest.approx((260.0 - 135.0) / SCALE)
         assert nodes[0, diverge] == 1.0  # 765 m away: clipped
-        assert nodes[1, merge] == -1.0  # long past the merge end
+        assert nodes[1, merge] == 1.0  # past the merge end: none ahead
         assert nodes[1, diverge] == pytest.approx(100.0 / SCALE)
         assert not nodes[node_of(state, 5), [merge, diverge]].any()  # HV
         assert not nodes[2].any()  # absent CAV slot
@@ -272,7 +272,11 @@ def test_route_features__scale_with_route_feature_scale(graph):
     merge, diverge = names.index("d_merge"), names.index("d_diverge")
     for scale in (250.0, 500.0):
         cfg = RampConfig(
-            n_cavs=M, max_vehicles=N, graph=graph, route_feature_scale=scale
+            n_cavs=M,
+            max_vehicles=N,
+            graph=graph,
+            route_feature_scale=scale,
+            route_deadlines_ahead_only=False,  # a deadline behind scales too
         )
         nodes = observe(state, cfg, command=np.array([1, 1, 1]))["nodes_L"]
         assert nodes[0, diverge] == pytest.approx(min(400.0 / scale, 1.0))
@@ -284,7 +288,7 @@ def test_route_features__scale_with_route_feature_scale(graph):
 
 
 @pytest.mark.parametrize("graph", ["multilevel", "basic"])
-def test_route_features__a_deadline_behind_reads_none_ahead_when_asked(graph):
+def test_route_features__a_deadline_behind_reads_none_ahead_unless_asked(graph):
     # CAV 0 on the deceleration lane (past the merge end), CAV 1 just past it,
     # CAV 2 still on the acceleration lane.
     state = make_state(
@@ -304,5 +308,6 @@ def test_route_features__a_deadline_behind_reads_none_ahead_when_asked(graph):
         assert nodes[1, merge] == (passed if ahead_only else -10.0 / SCALE)
         assert nodes[2, merge] == pytest.approx(60.0 / SCALE)  # ahead
         assert nodes[0, diverge] == pytest.approx(100.0 / SCALE)
+    assert RampConfig().route_deadlines_ahead_only  # the default
     with pytest.raises(ValueError, match="route_deadlines_ahead_only"):
         RampConfig(route_deadlines_ahead_only="yes")

@@ -30,10 +30,11 @@ columns on every node matrix (before a_L in ``nodes_F``), the distance of a CAV
 to the end of the acceleration lane and to the diverge point, ``(merge_end − x)
 / s`` and ``(diverge_end − x) / s`` with ``s = cfg.route_feature_scale`` (0 for
 HVs). They are the two deadlines of the task. Past a deadline the distance
-turns negative (clipped to −1); with ``cfg.route_deadlines_ahead_only`` it
-reads 1 instead ("none ahead"). Without them the L network must read them off
-the position x / road_length, where the merge end (0.26) and the diverge point
-(0.9) are thin slivers of the input.
+reads 1 ("none ahead", ``cfg.route_deadlines_ahead_only``, the default);
+without that option it turns negative (clipped to −1). Without the route
+features the L network must read the deadlines off the position
+x / road_length, where the merge end (0.26) and the diverge point (0.9) are
+thin slivers of the input.
 
 Normalisation (every feature in [−1, 1], clipped): speeds / ``speed_limit``,
 longitudinal position / ``road_length``, lane numbers / 2 (the auxiliary lane

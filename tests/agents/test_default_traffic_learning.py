@@ -3,7 +3,8 @@
 - Default run: PAH-DNN's lane learner (EG-GDDQN) learns the lane commands in
   20 episodes while the accelerations come from the rule-based driver
   (``ScriptedDriver``'s IDM), so the L update alone is tested, at a budget CI
-  affords (about 1 min on one core).
+  affords (about 1 min on one core), with v0.3's route features (with
+  today's, a sabotaged update learns the lane task too).
 - Slow run: the whole PAH-MLGAT learner, the benchmark's quick cell.
 
 The lane test fails with the double-DQN target's sign flipped (measured, the
@@ -26,9 +27,11 @@ from mixed_autonomy_env.scripted import ScriptedDriver
 torch.set_num_threads(1)
 
 
-def default_env(name: str) -> MixedAutonomyRampEnv:
-    """The default scenario in the graph mode ``name`` needs."""
-    return MixedAutonomyRampEnv(config=ha.algorithm_env_config(name))
+def default_env(name: str, extra: dict[str, Any] | None = None) -> MixedAutonomyRampEnv:
+    """The default scenario in the graph mode ``name`` needs (and ``extra``)."""
+    return MixedAutonomyRampEnv(
+        config={**ha.algorithm_env_config(name), **(extra or {})}
+    )
 
 
 def drive_with_rule_based_accel(model: Any, env: MixedAutonomyRampEnv) -> None:
@@ -70,14 +73,21 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
     # 20 episodes (30 000 env steps, 6000 L steps) with Table III's update
     # schedule, lr 1e-3, γ 0.95 per decision, ε 0.6 → 0.02 over 3000 L steps,
     # learning from L step 300; then 5 greedy test episodes (25 CAV trips).
-    # Untrained, every CAV crashes at the acceleration lane's end (seeds 0, 1,
-    # 2, 4; seed 3 merges and misses the exit). Trained, seeds 0–4 exit 44,
-    # 100, 64, 16, 64 % and crash 56, 0, 0, 12, 0 %. With the double-DQN
+    # The default traffic with v0.3's route features (negative distances past
+    # a deadline, 250 m): with today's (deadlines ahead only, 500 m) a
+    # sabotaged L learns the task as well as a sound one (with the target's
+    # sign flipped seeds 0, 1, 2, 4 exit 76, 80, 44, 88 %, sound seeds 0–4
+    # exit 4, 100, 96, 4, 44 %, crashes ≤ 4 % in both), so they cannot tell
+    # the update from its sabotage.
+    # Here: untrained, every CAV crashes at the acceleration lane's end (seeds
+    # 0, 1, 2, 4; seed 3 merges and misses the exit). Trained, seeds 0–4 exit
+    # 44, 100, 64, 16, 64 % and crash 56, 0, 0, 12, 0 %. With the double-DQN
     # target's sign flipped seeds 0, 1, 2 exit 0, 4, 0 % and crash 100, 88,
     # 88 %. The test runs seed 2 (the median exit share) against bounds all
     # five seeds meet.
     name = "PAH-DNN"
-    env, test_env = default_env(name), default_env(name)
+    v03_route = {"route_deadlines_ahead_only": False, "route_feature_scale": 250.0}
+    env, test_env = default_env(name, v03_route), default_env(name, v03_route)
     lane = {
         "learning_rate": 1e-3,
         "gamma": 0.95,
@@ -98,10 +108,11 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
 def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
     # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
     # default scenario (route features on), exploration scaled to that budget,
-    # then its 10 greedy test episodes (50 CAV trips). Seeds 0, 1, 2 of the
-    # quick profile exit 82 %, 82 % and 92 % (docs/agents.md); the test asks
-    # ≥ 60 %, the paper-faithful state without route features gave 42 % on this
-    # seed. Untrained, no CAV exits. About 10 min on one core.
+    # then its 10 greedy test episodes (50 CAV trips). Seeds 0–4 of the quick
+    # profile exit 86, 90, 92, 66, 96 % on these episodes (docs/benchmark.md §
+    # "`--profile quick` at the current defaults"); the test asks ≥ 60 %, the
+    # paper-faithful state without route features gave 42 % on this seed.
+    # Untrained, no CAV exits. About 10 min on one core.
     from hierarchical_agents.benchmark.cell import CellSpec
     from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides
 
