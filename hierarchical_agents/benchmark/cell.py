@@ -139,12 +139,17 @@ class CellSpec:
     @property
     def test_seed(self) -> int:
         """Seed of the first test episode (episode k adds k)."""
-        return TEST_SEED_BASE + 1000 * self.seed
+        return first_test_seed(self.seed)
 
     @property
     def validation_seed(self) -> int:
         """Seed of the first validation episode (episode k adds k)."""
         return VALIDATION_SEED_BASE + 1000 * self.seed
+
+
+def first_test_seed(seed: int) -> int:
+    """Seed of training seed ``seed``'s first test episode (episode k adds k)."""
+    return TEST_SEED_BASE + 1000 * seed
 
 
 SETTINGS_FILE = "settings.json"

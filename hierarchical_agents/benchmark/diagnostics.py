@@ -19,7 +19,6 @@ env and tested model) and records what the shares leave out:
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,9 +27,10 @@ import numpy as np
 
 from hierarchical_agents.adapter import LIVE_OUTCOMES
 from hierarchical_agents.base import CAVAlgorithm
+from hierarchical_agents.benchmark.cell import SETTINGS_FILE, first_test_seed
 from hierarchical_agents.benchmark.profiles import RULE_BASED
+from hierarchical_agents.benchmark.storage import read_json
 from hierarchical_agents.benchmark.validation import BEST_MODEL_FILE
-from hierarchical_agents.evaluation import TEST_SEED_BASE
 from hierarchical_agents.pah import PAH
 from hierarchical_agents.registry import load_algorithm
 from mixed_autonomy_env import MixedAutonomyRampEnv
@@ -196,27 +196,26 @@ def q_values_by_position(
 def load_cell(folder: str | Path) -> tuple[CAVAlgorithm, MixedAutonomyRampEnv, int]:
     """A finished cell's tested model, its test env and its first test seed.
 
-    The tested model is ``best_model.zip`` where validation chose one, else
-    ``model.zip``; the env is the one the cell's ``settings.json`` records.
+    The tested model is ``best_model.zip`` when the cell validated, else
+    ``model.zip`` (as the cell chose it); the env is the one the cell's
+    ``settings.json`` records.
 
     Raises:
         ValueError: For the rule-based cell (no model) or a folder without a
             trained model.
     """
     folder = Path(folder)
-    settings = json.loads((folder / "settings.json").read_text())["settings"]
+    settings = read_json(folder / SETTINGS_FILE)["settings"]
     if settings["algorithm"] == RULE_BASED:
         raise ValueError(f"{folder} is the rule-based cell: it has no model")
-    path = folder / BEST_MODEL_FILE
-    if not path.exists():
-        path = folder / "model.zip"
+    path = folder / (BEST_MODEL_FILE if settings.get("validate_every") else "model.zip")
     if not path.exists():
         raise ValueError(f"{folder} has no trained model (the cell is unfinished)")
     config = {**CONFIG_FIELDS_ADDED_LATER, **settings["env_config"]}
     config["record_trajectories"] = False
     env = MixedAutonomyRampEnv(config=config)
     model = load_algorithm(str(path), env=env)
-    return model, env, TEST_SEED_BASE + 1000 * int(settings["seed"])
+    return model, env, first_test_seed(int(settings["seed"]))
 
 
 def replay_cell(folder: str | Path, n_episodes: int) -> Replay:

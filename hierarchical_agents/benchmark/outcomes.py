@@ -86,25 +86,25 @@ def outcome_rows(
             row[key] = float(np.mean([m[key] for m in means]))
         rows.append(row)
     if reference is not None:
+        theirs = next((r for r in rows if r["algorithm"] == reference), None)
         for row in rows:
-            row["vs_reference"] = _paired(row, tests, reference)
+            compared = theirs is not None and row is not theirs
+            row["vs_reference"] = _paired(row, theirs) if compared else None
     return rows
 
 
-def _paired(
-    row: Mapping,
-    tests: Mapping[str, Mapping[int, Sequence[Mapping[str, float]]]],
-    reference: str,
-) -> dict | None:
-    """The row's exit share minus the reference's, seed by seed."""
-    if row["algorithm"] == reference or reference not in tests:
-        return None
-    theirs = tests[reference]
-    seeds = [s for s in row["seeds"] if s in theirs]
+def _success_by_seed(row: Mapping) -> dict[int, float]:
+    """``{seed: exit share}`` of an outcome row."""
+    return dict(zip(row["seeds"], row["success_per_seed"], strict=True))
+
+
+def _paired(row: Mapping, reference: Mapping) -> dict | None:
+    """The row's exit share minus the reference row's, seed by seed."""
+    ours, theirs = _success_by_seed(row), _success_by_seed(reference)
+    seeds = [s for s in ours if s in theirs]
     if not seeds:
         return None
-    ours = dict(zip(row["seeds"], row["success_per_seed"], strict=True))
-    diffs = [ours[s] - seed_means(theirs[s])["success_rate"] for s in seeds]
+    diffs = [ours[s] - theirs[s] for s in seeds]
     return {
         "seeds": seeds,
         "per_seed": diffs,
