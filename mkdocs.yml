@@ -10,6 +10,7 @@ nav:
   - Environment: environment.md
   - Agents: agents.md
   - Benchmark: benchmark.md
+  - Experiments: experiments.md
   - Interoperability: interop.md
   - API reference:
       - mixed_autonomy_env: api/env.md
