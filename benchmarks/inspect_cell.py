@@ -6,8 +6,10 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
 
 1. the outcome counts and each trip's lanes along the road (``x:lane`` where
    the CAV entered each lane; lane -1 is the auxiliary lane, the acceleration
-   lane near the start and the deceleration lane near the end), the failed
-   trips only unless ``--all-trips``;
+   lane near the start and the deceleration lane near the end), where it was
+   last seen and its last lane command with how long before the end it came,
+   the failed trips only unless ``--all-trips``; then how many crashes
+   happened in the step of a lane decision, by command;
 2. where stopped CAVs first came to rest;
 3. for a hierarchical learner, L's mean Q-values per lane and position bin
    between ``--x-from`` and ``--x-to``::
@@ -39,12 +41,34 @@ def print_trips(record: Replay, all_trips: bool) -> None:
         + ", ".join(f"{n} {o}" for o, n in counts.items())
     )
     print(
-        "\n| episode | uid | outcome | lanes (x [m]:lane) |\n| --- | --- | --- | --- |"
+        "\n| episode | uid | outcome | lanes (x [m]:lane) | last seen (x [m]:lane) "
+        "| last lane command (s before the end) |\n"
+        "| --- | --- | --- | --- | --- | --- |"
     )
     for t in record.trips:
         if all_trips or t.outcome != "exited":
             lanes = " ".join(f"{x:.0f}:{lane}" for x, lane in t.lanes)
-            print(f"| {t.episode} | {t.uid} | {t.outcome} | {lanes} |")
+            command = (
+                "none"
+                if t.last_command is None
+                else f"{t.last_command} ({t.command_age:.1f})"
+            )
+            print(
+                f"| {t.episode} | {t.uid} | {t.outcome} | {lanes} "
+                f"| {t.end_x:.0f}:{t.end_lane} | {command} |"
+            )
+    crashes = Counter(
+        t.last_command
+        for t in record.trips
+        if t.outcome == "crashed" and t.command_age == 0.0
+    )
+    n_crashed = counts["crashed"]
+    if n_crashed:
+        on_step = ", ".join(f"{n} {c}" for c, n in sorted(crashes.items()))
+        print(
+            f"\n{sum(crashes.values())} of {n_crashed} crashes in the step of a lane "
+            f"decision: {on_step or 'none'}"
+        )
 
 
 def print_stops(record: Replay) -> None:

@@ -100,6 +100,32 @@ def test_replay__traces_the_lanes_of_a_rule_based_drivers_trips(plan, top_lane):
         assert xs == sorted(xs) and xs[0] == 0.0
     assert max(lane for t in exited for _, lane in t.lanes) == top_lane
     assert record.decisions == []  # no L network
+    for trip in exited:
+        assert trip.end_lane == -1 and trip.end_x > trip.lanes[-1][0]
+        assert trip.last_command in ("keep", "right")  # into the off-ramp
+
+
+class AlwaysLeft(ScriptedPolicy):
+    """The rule-based driver's accelerations with "left" at every decision."""
+
+    def predict(self, observation, state=None, deterministic=True, lane_decision=None):
+        action, state = super().predict(observation, state)
+        return {**action, "lane": np.zeros_like(action["lane"])}, state
+
+
+def test_replay__records_each_trips_last_lane_command_and_its_age():
+    env = MixedAutonomyRampEnv(config={"lane_decision_interval": 3})
+    record = replay(AlwaysLeft(env), env, TEST_SEED_BASE, 1)
+    assert len(record.trips) == 5
+    interval = 3 * env.cfg.dt  # [s] between a CAV's lane decisions
+    for trip in record.trips:
+        assert trip.last_command == "left"
+        assert 0.0 <= trip.command_age < interval - 1e-9
+    steps = np.array([t.command_age for t in record.trips]) / env.cfg.dt
+    np.testing.assert_allclose(steps, steps.round(), atol=1e-6)  # whole steps
+    assert steps.max() >= 1.0  # the age grows between decisions
+    ended = [t for t in record.trips if t.outcome]
+    assert ended and all(t.end_x > 0.0 for t in ended)
 
 
 def test_observe__keeps_the_first_stop_and_a_new_trip_per_vehicle():

@@ -9,12 +9,15 @@ env and tested model) and records what the shares leave out:
   from one that weaved between lanes 1 and 2;
 - where a CAV first came to rest (speed below :data:`STOPPED_SPEED`): the
   acceleration-lane stall behind a timeout;
+- where a trip ended and the lane command of its last lane decision, with how
+  long before the end it came: a crash on the step of a "left" reads as a
+  lane change into a vehicle alongside, one long after it as a rear-end;
 - with a hierarchical learner, the L network's Q-values (left, keep, right) at
   every lane decision, with the CAV's position and lane:
   :func:`q_values_by_position` averages them over position bins, which shows
   where L starts to prefer moving toward the off-ramp.
 
-``benchmarks/inspect_cell.py`` prints the three as tables.
+``benchmarks/inspect_cell.py`` prints them as tables.
 """
 
 from __future__ import annotations
@@ -58,6 +61,12 @@ class Trip:
             acceleration lane near the start, the deceleration lane near the
             end).
         stop_x: Position [m] where it first came to rest; None if it never did.
+        end_x: Position [m] at the last step it was seen on the road.
+        end_lane: Its lane at that step.
+        last_command: ``"left"``, ``"keep"`` or ``"right"``, the command of
+            its last lane decision; None if it made none.
+        command_age: Time [s] from that decision to the end of the trip (0.0
+            when the trip ended in the step the command was given).
     """
 
     episode: int
@@ -65,6 +74,10 @@ class Trip:
     outcome: str = ""
     lanes: list[tuple[float, int]] = field(default_factory=list)
     stop_x: float | None = None
+    end_x: float = 0.0
+    end_lane: int = 0
+    last_command: str | None = None
+    command_age: float | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +121,7 @@ def replay(
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     record = Replay()
     m = model.n_cavs
+    dt = env.cfg.dt
     for k in range(n_episodes):
         obs, info = env.reset(seed=seed + k)
         open_trips: dict[int, Trip] = {}
@@ -115,18 +129,24 @@ def replay(
         done = False
         while not done:
             sim = env.simulator.state
-            deciding = np.asarray(info["lane_decision"], dtype=bool)
+            deciding = np.asarray(info["lane_decision"], dtype=bool) & sim.active[:m]
             for i in np.flatnonzero(sim.active[:m]):
                 _observe(open_trips, k, sim, i)
             if isinstance(model, PAH) and deciding.any():
                 q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
-                for i in np.flatnonzero(deciding & sim.active[:m]):
+                for i in np.flatnonzero(deciding):
                     record.decisions.append(
                         LaneDecision(float(sim.x[i]), int(sim.lane[i]), q[i])
                     )
             action, state = model.predict(
                 obs, state, deterministic=True, lane_decision=info["lane_decision"]
             )
+            for trip in open_trips.values():
+                if trip.command_age is not None:
+                    trip.command_age += dt
+            for i in np.flatnonzero(deciding):
+                open_trips[i].last_command = LANE_COMMANDS[int(action["lane"][i])]
+                open_trips[i].command_age = 0.0
             obs, _, terminated, truncated, info = env.step(action)
             done = bool(terminated or truncated)
             for i, outcome in enumerate(info["outcome"]):
@@ -148,6 +168,7 @@ def _observe(open_trips: dict[int, Trip], episode: int, sim: Any, i: int) -> Non
         trip.lanes.append((x, lane))
     if trip.stop_x is None and sim.speed[i] < STOPPED_SPEED:
         trip.stop_x = x
+    trip.end_x, trip.end_lane = x, lane
 
 
 def q_values_by_position(
