@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections import Counter
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -26,6 +29,7 @@ from hierarchical_agents.evaluation import TEST_SEED_BASE
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import ScriptedPolicy, drive_episode
 
+ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"episode_seconds": 20.0, "cav_spawn_window": 5.0}
 RATES = {
     "exited": "success_rate",
@@ -60,6 +64,44 @@ def test_replay_cell__reproduces_the_cells_test_outcomes(cell):
         assert sum(counts.values()) == n_cavs  # every CAV enters in 5 s
         for outcome, column in RATES.items():
             assert counts[outcome] / n_cavs == pytest.approx(row[column])
+
+
+def test_inspect_cell_script__prints_every_trip_with_its_end_and_last_command(cell):
+    record = replay_cell(cell.folder, 2)
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "inspect_cell.py"),
+            str(cell.folder),
+            "--episodes",
+            "2",
+            "--all-trips",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    rows = [
+        [c.strip() for c in line.strip("|").split("|")]
+        for line in run.stdout.splitlines()
+        if line.count("|") == 7 and not line.startswith("| ---")
+    ]
+    assert rows[0][3:] == [
+        "lanes (x [m]:lane)",
+        "last seen (x [m]:lane)",
+        "last lane command (s before the end)",
+    ]
+    trips = rows[1:]
+    assert len(trips) == len(record.trips) == 10
+    for printed, trip in zip(trips, record.trips, strict=True):
+        assert printed[:3] == [str(trip.episode), str(trip.uid), trip.outcome]
+        assert printed[4] == f"{trip.end_x:.0f}:{trip.end_lane}"
+        assert printed[5] == f"{trip.last_command} ({trip.command_age:.1f})"
+    crashed = sum(t.outcome == "crashed" for t in record.trips)
+    assert (f"of {crashed} crashes in the step of a lane decision" in run.stdout) == (
+        crashed > 0
+    )
 
 
 def test_replay__records_every_lane_decision_with_ls_q_values(cell):
