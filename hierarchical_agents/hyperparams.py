@@ -50,7 +50,9 @@ class DQNHyperparams:
 
     Attributes:
         learning_rate: Adam learning rate (Table III: 0.00075).
-        buffer_size: replay snapshots kept.
+        buffer_size: replay snapshots kept (not in the paper): 200 000 holds
+            every L decision of a 1000-episode run (≈ 175 000); the flat
+            D3QN counts env steps, so its buffer holds the last 200 000.
         batch_size: transitions per gradient step (Table III: 64).
         gamma: discount per decision (Table III: 0.99).
         tau: soft update rate, applied after every gradient step as in
@@ -68,8 +70,11 @@ class DQNHyperparams:
             or ``"huber"`` (SB3's DQN), whose gradient is bounded: it moves the
             rare large errors of crashes (≈ 50) no more than a 1-point error,
             and the advantages of the lane commands stay ≈ 0 (docs/agents.md).
-        priority_exponent: α of prioritised replay (not in the paper, which
-            samples uniformly: α = 0, the default).
+        priority_exponent: α of prioritised replay, 0.6 by default; the paper
+            samples uniformly (α = 0). At the paper's budget, with the
+            whole-run buffers, PAH-MLGAT crashes on 2.8 % of its test trips
+            against 11.6 % with uniform 100 000-snapshot buffers
+            (docs/agents.md § "Hyperparameters").
         priority_weight_initial: β_0 of the importance-sampling weights,
             raised linearly to 1 over ``exploration_steps`` (used for α > 0).
         priority_after_exploration: with α > 0, draw uniformly until the ε
@@ -82,7 +87,7 @@ class DQNHyperparams:
     """
 
     learning_rate: float = 7.5e-4
-    buffer_size: int = 100_000
+    buffer_size: int = 200_000
     batch_size: int = 64
     gamma: float = 0.99
     tau: float = 0.01
@@ -95,7 +100,7 @@ class DQNHyperparams:
     net_arch: tuple[int, ...] = (64,)
     max_grad_norm: float = 10.0
     td_loss: str = "mse"
-    priority_exponent: float = 0.0
+    priority_exponent: float = 0.6
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
     n_steps: int = 1
@@ -122,7 +127,8 @@ class DDPGHyperparams:
     Attributes:
         actor_learning_rate: Adam learning rate of the actor (Table III: 2.5e-5).
         critic_learning_rate: Adam learning rate of the critic (Table III: 1e-4).
-        buffer_size: replay snapshots kept.
+        buffer_size: replay snapshots kept (not in the paper): 1 000 000 holds
+            every env step of a 1000-episode run (≈ 880 000).
         batch_size: transitions per gradient step (Table III: 64).
         gamma: discount per env step (Table III: 0.99).
         tau: soft update rate, applied after every gradient step as in
@@ -157,7 +163,7 @@ class DDPGHyperparams:
 
     actor_learning_rate: float = 2.5e-5
     critic_learning_rate: float = 1e-4
-    buffer_size: int = 100_000
+    buffer_size: int = 1_000_000
     batch_size: int = 64
     gamma: float = 0.99
     tau: float = 0.005

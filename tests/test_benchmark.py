@@ -354,13 +354,13 @@ def test_settings_conflict__when_a_hyperparameter_default_changes(
 
     @dataclasses.dataclass(frozen=True)
     class LargerBuffer(DQNHyperparams):
-        buffer_size: int = 200_000
+        buffer_size: int = 300_000
 
     monkeypatch.setattr(
         PAH, "HYPERPARAMS", {"lane": LargerBuffer, "follow": DDPGHyperparams}
     )
     conflict = settings_conflict(spec)  # the same command, a new default
-    assert conflict is not None and "'buffer_size': 200000" in conflict
+    assert conflict is not None and "'buffer_size': 300000" in conflict
 
 
 def test_settings_conflict__none_for_an_env_field_added_later(tmp_path):

@@ -72,7 +72,8 @@ def train_episodes(model: Any, env: MixedAutonomyRampEnv, episodes: int) -> None
 def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
     # 20 episodes (30 000 env steps, 6000 L steps) with Table III's update
     # schedule, lr 1e-3, γ 0.95 per decision, ε 0.6 → 0.02 over 3000 L steps,
-    # learning from L step 300; then 5 greedy test episodes (25 CAV trips).
+    # learning from L step 300, uniform replay; then 5 greedy test episodes
+    # (25 CAV trips).
     # The default traffic with v0.3's route features (negative distances past
     # a deadline, 250 m): with today's (deadlines ahead only, 500 m) a
     # sabotaged L learns the task as well as a sound one (with the target's
@@ -93,6 +94,7 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
         "gamma": 0.95,
         "exploration_steps": 3000,
         "learning_starts": 300,
+        "priority_exponent": 0.0,  # the paper's uniform replay, as measured
     }
     model = ha.make_algorithm(
         name, env, seed=2, lane=lane, follow={"learning_starts": 10**9}
@@ -108,10 +110,9 @@ def test_lane_learner__learns_to_merge_and_exit_in_default_traffic() -> None:
 def test_pah_mlgat__learns_to_exit_in_default_traffic() -> None:
     # The benchmark's quick cell of PAH-MLGAT, seed 1: 100 episodes of the
     # default scenario (route features on), exploration scaled to that budget,
-    # then its 10 greedy test episodes (50 CAV trips). Seeds 0–4 of the quick
-    # profile exit 86, 90, 92, 66, 96 % on these episodes (docs/benchmark.md §
-    # "`--profile quick` at the current defaults"); the test asks ≥ 60 %, the
-    # paper-faithful state without route features gave 42 % on this seed.
+    # then its 10 greedy test episodes (50 CAV trips). Seeds 0–2 of the quick
+    # profile exit 88, 98, 96 % on these episodes (docs/benchmark.md §
+    # "`--profile quick` at the current defaults"); the test asks ≥ 60 %.
     # Untrained, no CAV exits. About 10 min on one core.
     from hierarchical_agents.benchmark.cell import CellSpec
     from hierarchical_agents.benchmark.profiles import PROFILES, exploration_overrides

@@ -1,4 +1,4 @@
-"""Prioritised replay in the learners: opt-in, trained on, saved and resumed."""
+"""Prioritised replay in the learners: the L default, trained on, saved and resumed."""
 
 from __future__ import annotations
 
@@ -67,10 +67,18 @@ def test_pah__refuses_replay_saved_under_other_settings(tmp_path) -> None:
         d3qn.load_replay_buffer(tmp_path / "uniform.pkl")
 
 
-def test_pah__uniform_replay_stays_the_default() -> None:
+def test_pah__l_replay_is_prioritised_by_default_and_uniform_one_value_away() -> None:
     model = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **fast_pah_kwargs())
-    for buffer in (model.lane_buffer, model.follow_buffer):
-        assert type(buffer) is ha.buffers.GraphReplayBuffer
+    assert type(model.lane_buffer) is PrioritizedGraphReplayBuffer
+    assert type(model.follow_buffer) is ha.buffers.GraphReplayBuffer
+    kwargs = fast_pah_kwargs()
+    kwargs["lane"]["priority_exponent"] = 0.0  # the paper's uniform replay
+    paper = ha.make_algorithm("PAH-DNN", FakeRampEnv(), seed=0, **kwargs)
+    assert type(paper.lane_buffer) is ha.buffers.GraphReplayBuffer
+    d3qn = ha.make_algorithm(
+        "D3QN", FakeRampEnv(), seed=0, features_extractor_kwargs=SMALL_NETS
+    )
+    assert type(d3qn.buffer) is PrioritizedGraphReplayBuffer
 
 
 @pytest.mark.parametrize("after_exploration", [False, True])
@@ -119,11 +127,11 @@ def test_pah__priority_after_exploration_trains_as_uniform_replay_until_then() -
     params = []
     for after in (False, True):
         kwargs = fast_pah_kwargs()
-        if after:
-            for group in ("lane", "follow"):
-                kwargs[group].update(
-                    priority_exponent=0.6, priority_after_exploration=True
-                )
+        for group in ("lane", "follow"):
+            kwargs[group].update(
+                priority_exponent=0.6 if after else 0.0,
+                priority_after_exploration=after,
+            )
         model = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
         model.learn(200, progress_bar=False)  # before either schedule ends
         assert model.lane_steps < model.lane_params.exploration_steps
@@ -160,5 +168,5 @@ def test_hyperparams__bad_priority_settings_raise(field, value, match) -> None:
 def test_hyperparams__priority_after_exploration_needs_an_exponent() -> None:
     for cls in (ha.DQNHyperparams, ha.DDPGHyperparams):
         with pytest.raises(ValueError, match="needs priority_exponent > 0"):
-            cls(priority_after_exploration=True)
+            cls(priority_exponent=0.0, priority_after_exploration=True)
         assert cls(priority_exponent=0.6, priority_after_exploration=True)
