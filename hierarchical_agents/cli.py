@@ -144,7 +144,13 @@ def _evaluate(args: argparse.Namespace) -> None:
         render=args.render,
         progress_bar=True,
     )
-    keys = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
+    keys = (
+        "success_rate",
+        "crash_rate",
+        "missed_exit_rate",
+        "timeout_rate",
+        "not_entered_rate",
+    )
     print("episode  seed     " + "  ".join(f"{k:>16}" for k in keys))
     for k, result in enumerate(results):
         values = "  ".join(f"{result.get(key, float('nan')):16.2f}" for key in keys)

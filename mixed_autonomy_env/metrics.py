@@ -13,6 +13,9 @@ step; :meth:`EpisodeMetrics.summary` gives, over the CAVs that appeared:
   trip divided by its decision windows, ceil(steps / Δ).
 - ``reward_F``: F reward per step.
 - ``crash_rate``, ``missed_exit_rate``, ``timeout_rate``: the other outcomes / M.
+- ``not_entered_rate``: CAVs that never appeared / M (their on-ramp entry
+  stayed blocked until the time limit, e.g. by a CAV stopped at the ramp's
+  start), so that the five shares sum to 1 at the episode's end.
 - ``n_appeared``: CAVs that appeared.
 - ``n_exited``: CAVs that exited, and ``n_braking_exited``,
   ``travel_time_exited``, ``energy_exited``: the three trip metrics over those
@@ -128,6 +131,7 @@ class EpisodeMetrics:
                 ("crash_rate", Outcome.CRASHED),
                 ("missed_exit_rate", Outcome.MISSED_EXIT),
                 ("timeout_rate", Outcome.TIMEOUT),
+                ("not_entered_rate", Outcome.PENDING),
             )
         }
         left = np.where(
@@ -146,6 +150,7 @@ class EpisodeMetrics:
             "crash_rate": rates["crash_rate"],
             "missed_exit_rate": rates["missed_exit_rate"],
             "timeout_rate": rates["timeout_rate"],
+            "not_entered_rate": rates["not_entered_rate"],
             "n_appeared": int(np.count_nonzero(appeared)),
             "n_exited": int(np.count_nonzero(exited)),
             "n_braking_exited": _mean(self.n_braking, exited),

@@ -11,6 +11,7 @@ from hierarchical_agents.benchmark.outcomes import (
     outcome_rows,
     to_csv,
     to_markdown,
+    with_not_entered,
 )
 
 
@@ -21,6 +22,7 @@ def _episode(success: float, crash: float, missed: float = 0.0) -> dict[str, flo
         "crash_rate": crash,
         "missed_exit_rate": missed,
         "timeout_rate": timeout,
+        "not_entered_rate": 0.0,
     }
 
 
@@ -52,7 +54,7 @@ def test_outcome_rows__per_seed_means_and_shares():
     assert (
         lines[0]
         == "algorithm,seed,success_rate,crash_rate,missed_exit_rate,timeout_rate,"
-        "tested_episode"
+        "not_entered_rate,tested_episode"
     )
     assert lines[1].startswith("A,0,0.8,0.2,0,") and len(lines) == 4
     assert lines[1].endswith(",") and "tested model" not in markdown  # final models
@@ -93,3 +95,17 @@ def test_outcome_rows__without_the_reference_row_compare_nothing():
     (row,) = outcome_rows(tests, reference="Rule-based")
     assert row["vs_reference"] is None
     assert "exit − " not in to_markdown([row], "Rule-based")
+
+
+def test_with_not_entered__derives_the_share_of_rows_recorded_without_it():
+    # An older cell's row: one CAV of five exited, one timed out, three never
+    # appeared (a CAV stopped at the ramp's start blocked the entry).
+    old = {"success_rate": 0.2, "crash_rate": 0.0, "missed_exit_rate": 0.0}
+    old["timeout_rate"] = 0.2
+    new = dict(_episode(0.4, 0.2), timeout_rate=0.0, not_entered_rate=0.4)
+    filled = with_not_entered([old, new])
+    assert filled[0]["not_entered_rate"] == pytest.approx(0.6)
+    assert filled[1] == new and "not_entered_rate" not in old  # copies
+    (row,) = outcome_rows({"A": {0: filled}})
+    assert row["not_entered_rate"] == pytest.approx(0.5)
+    assert to_markdown([row]).splitlines()[0].endswith("| timeout | not entered |")

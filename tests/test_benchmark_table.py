@@ -15,6 +15,7 @@ def _episode(success, crash=0.0, braking=1.0, travel=60.0, energy=0.5, exited=No
         "crash_rate": crash,
         "missed_exit_rate": 1.0 - success - crash,
         "timeout_rate": 0.0,
+        "not_entered_rate": 0.0,
         "n_exited": n_exited,
         "n_braking_exited": braking if n_exited else float("nan"),
         "travel_time_exited": travel if n_exited else float("nan"),

@@ -77,6 +77,7 @@ def test_metrics__hand_made_three_cav_episode():
     assert result["success_rate"] == pytest.approx(1 / 3)
     assert result["crash_rate"] == pytest.approx(1 / 3)
     assert result["timeout_rate"] == pytest.approx(1 / 3)
+    assert result["not_entered_rate"] == 0.0
     assert result["n_appeared"] == 3
     # Onsets: CAV 0 at t=1 and t=4 (2), CAV 1 at t=2 (1), CAV 2 at t=3 and t=6 (2).
     assert result["n_braking"] == pytest.approx(5 / 3)
@@ -100,6 +101,7 @@ def test_metrics__no_cav_appeared_gives_nan_averages():
     metrics = EpisodeMetrics(RampConfig(n_cavs=3, max_vehicles=5))
     result = metrics.summary()
     assert result["success_rate"] == 0.0 and result["n_appeared"] == 0
+    assert result["not_entered_rate"] == 1.0  # every CAV still pending
     assert np.isnan(result["travel_time"]) and np.isnan(result["reward_F"])
     assert result["n_exited"] == 0 and np.isnan(result["travel_time_exited"])
 

@@ -1,10 +1,11 @@
 """Test outcomes per algorithm and seed, with a confidence interval over seeds.
 
 Table IV averages over all test episodes; this table says what happened to the
-CAVs (exited, crashed, missed the exit, timed out) seed by seed, so a reader
-sees the spread between training runs. The success rate's 95 % confidence
-interval is Student's t over the per-seed means (``n_seeds − 1`` degrees of
-freedom): with 3 seeds it is wide, and the table says so by printing it.
+CAVs (exited, crashed, missed the exit, timed out, never entered) seed by
+seed, so a reader sees the spread between training runs. The success rate's
+95 % confidence interval is Student's t over the per-seed means
+(``n_seeds − 1`` degrees of freedom): with 3 seeds it is wide, and the table
+says so by printing it.
 """
 
 from __future__ import annotations
@@ -15,14 +16,39 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import stats
 
-OUTCOMES = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
-"""Per-episode outcome shares of the M CAVs (``info["metrics"]`` keys)."""
+OUTCOMES = (
+    "success_rate",
+    "crash_rate",
+    "missed_exit_rate",
+    "timeout_rate",
+    "not_entered_rate",
+)
+"""Per-episode outcome shares of the M CAVs (``info["metrics"]`` keys); they
+sum to 1."""
 HEADERS = {
     "success_rate": "exit",
     "crash_rate": "crash",
     "missed_exit_rate": "missed exit",
     "timeout_rate": "timeout",
+    "not_entered_rate": "not entered",
 }
+
+
+def with_not_entered(rows: Sequence[Mapping[str, float]]) -> list[dict[str, float]]:
+    """Test-episode rows with ``not_entered_rate``, derived where it is missing.
+
+    Cells tested before the env reported it recorded the other four shares,
+    and a CAV that never appeared is in none of them: its share is what they
+    leave of 1.
+    """
+    filled = []
+    for row in rows:
+        row = dict(row)
+        if "not_entered_rate" not in row:
+            left = 1.0 - sum(row[k] for k in OUTCOMES[:-1])
+            row["not_entered_rate"] = max(0.0, round(left, 12))
+        filled.append(row)
+    return filled
 
 
 def seed_means(rows: Sequence[Mapping[str, float]]) -> dict[str, float]:

@@ -37,7 +37,9 @@ def write_report(
         if not (folder / "result.json").exists():
             continue
         env_config = spec.env_config
-        by_seed.setdefault(spec.algorithm, {})[spec.seed] = read_csv(folder / TEST_FILE)
+        by_seed.setdefault(spec.algorithm, {})[spec.seed] = outcomes.with_not_entered(
+            read_csv(folder / TEST_FILE)
+        )
         if spec.validate_every:
             result = read_json(folder / "result.json")
             selected.setdefault(spec.algorithm, {})[spec.seed] = int(

@@ -35,7 +35,13 @@ ZERO = 1e-6
 BASELINE = "PAH-DNN"
 """The reference of the ``Imp.`` rows (the paper's choice)."""
 
-OUTCOME_METRICS = ("success_rate", "crash_rate", "missed_exit_rate", "timeout_rate")
+OUTCOME_METRICS = (
+    "success_rate",
+    "crash_rate",
+    "missed_exit_rate",
+    "timeout_rate",
+    "not_entered_rate",
+)
 """Shares of the M CAVs per outcome; only ``success_rate`` gets a σ column."""
 TRIP_METRICS = ("n_braking_exited", "travel_time_exited", "energy_exited")
 """Trip metrics over the exited CAVs."""
@@ -48,6 +54,7 @@ HIGHER_IS_BETTER = {
     "crash_rate": False,
     "missed_exit_rate": False,
     "timeout_rate": False,
+    "not_entered_rate": False,
     "n_braking_exited": False,
     "travel_time_exited": False,
     "energy_exited": False,
@@ -59,6 +66,7 @@ HEADERS = {
     "crash_rate": "crash",
     "missed_exit_rate": "missed",
     "timeout_rate": "timeout",
+    "not_entered_rate": "not entered",
     "n_braking_exited": "N_braking",
     "travel_time_exited": "T_travel [s]",
     "energy_exited": "Energy [MJ]",
