@@ -29,6 +29,7 @@ from hierarchical_agents.registry import (
     make_algorithm,
 )
 from mixed_autonomy_env import __version__
+from mixed_autonomy_env.metrics import OUTCOME_RATES
 
 EXAMPLES = """examples:
   mixed-autonomy train --algo PAH-MLGAT --episodes 1000 --seed 0 --out runs/x
@@ -144,13 +145,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         render=args.render,
         progress_bar=True,
     )
-    keys = (
-        "success_rate",
-        "crash_rate",
-        "missed_exit_rate",
-        "timeout_rate",
-        "not_entered_rate",
-    )
+    keys = tuple(OUTCOME_RATES)
     print("episode  seed     " + "  ".join(f"{k:>16}" for k in keys))
     for k, result in enumerate(results):
         values = "  ".join(f"{result.get(key, float('nan')):16.2f}" for key in keys)

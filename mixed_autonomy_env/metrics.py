@@ -40,6 +40,15 @@ if TYPE_CHECKING:
     from mixed_autonomy_env.sim.simulator import RampSimulator, StepReport
 
 EMERGENCY_BRAKING = -3.0  # [m/s^2] realised acceleration counted as hard braking
+OUTCOME_RATES = {
+    "success_rate": Outcome.EXITED,
+    "crash_rate": Outcome.CRASHED,
+    "missed_exit_rate": Outcome.MISSED_EXIT,
+    "timeout_rate": Outcome.TIMEOUT,
+    "not_entered_rate": Outcome.PENDING,
+}
+"""Each outcome share of :meth:`EpisodeMetrics.summary` and the outcome it
+counts; at an episode's end every CAV has one of them, so they sum to 1."""
 _JOULES_PER_MJ = 1.0e6
 
 
@@ -126,13 +135,7 @@ class EpisodeMetrics:
         appeared = outcome != Outcome.PENDING
         rates = {
             key: float(np.count_nonzero(outcome == code)) / self.n_cavs
-            for key, code in (
-                ("success_rate", Outcome.EXITED),
-                ("crash_rate", Outcome.CRASHED),
-                ("missed_exit_rate", Outcome.MISSED_EXIT),
-                ("timeout_rate", Outcome.TIMEOUT),
-                ("not_entered_rate", Outcome.PENDING),
-            )
+            for key, code in OUTCOME_RATES.items()
         }
         left = np.where(
             outcome == Outcome.TIMEOUT, self.episode_seconds, self.outcome_time

@@ -16,13 +16,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import stats
 
-OUTCOMES = (
-    "success_rate",
-    "crash_rate",
-    "missed_exit_rate",
-    "timeout_rate",
-    "not_entered_rate",
-)
+from mixed_autonomy_env.metrics import OUTCOME_RATES
+
+OUTCOMES = tuple(OUTCOME_RATES)
 """Per-episode outcome shares of the M CAVs (``info["metrics"]`` keys); they
 sum to 1."""
 HEADERS = {
@@ -45,7 +41,7 @@ def with_not_entered(rows: Sequence[Mapping[str, float]]) -> list[dict[str, floa
     for row in rows:
         row = dict(row)
         if "not_entered_rate" not in row:
-            left = 1.0 - sum(row[k] for k in OUTCOMES[:-1])
+            left = 1.0 - sum(row[k] for k in OUTCOMES if k != "not_entered_rate")
             row["not_entered_rate"] = max(0.0, round(left, 12))
         filled.append(row)
     return filled

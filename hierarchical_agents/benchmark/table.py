@@ -27,6 +27,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hierarchical_agents.benchmark.outcomes import OUTCOMES
 from hierarchical_agents.benchmark.profiles import RULE_BASED
 
 ZERO = 1e-6
@@ -35,13 +36,7 @@ ZERO = 1e-6
 BASELINE = "PAH-DNN"
 """The reference of the ``Imp.`` rows (the paper's choice)."""
 
-OUTCOME_METRICS = (
-    "success_rate",
-    "crash_rate",
-    "missed_exit_rate",
-    "timeout_rate",
-    "not_entered_rate",
-)
+OUTCOME_METRICS = OUTCOMES
 """Shares of the M CAVs per outcome; only ``success_rate`` gets a σ column."""
 TRIP_METRICS = ("n_braking_exited", "travel_time_exited", "energy_exited")
 """Trip metrics over the exited CAVs."""
