@@ -208,6 +208,10 @@ class RampConfig:
             the current closing speed is positive and braking of at most b
             [m/s^2] cancels that closing speed within it; a refused command is
             reported as ``lane_command_ignored``.
+        deceleration_lane_locked: False (the paper): a CAV on the deceleration
+            lane may change back to lane 0 before the diverge end. True: it
+            cannot, as if a solid line ran along the lane; such a command is
+            reported as ``lane_command_ignored``. Not in the paper.
         dt: Simulation (F-dimension) time step [s].
         lane_decision_interval: Δ, steps between lane decisions of a CAV.
         episode_seconds: Time limit of an episode [s].
@@ -249,6 +253,7 @@ class RampConfig:
     cav_spawn_window: float = 50.0
     lane_change_duration: float = 2.5
     cav_safe_braking: float | None = None
+    deceleration_lane_locked: bool = False
     dt: float = 0.1
     lane_decision_interval: int = 5
     episode_seconds: float = 150.0
@@ -293,6 +298,7 @@ class RampConfig:
         if self.graph not in GRAPH_MODES:
             raise ValueError(f"graph={self.graph!r}: allowed values are {GRAPH_MODES}")
         for name in (
+            "deceleration_lane_locked",
             "route_features",
             "route_deadlines_ahead_only",
             "record_trajectories",

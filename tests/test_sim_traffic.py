@@ -227,6 +227,31 @@ def test_lane_command_off_the_road__is_ignored_and_reported(x, lane, command):
     assert not sim.state.changing[0]
 
 
+@pytest.mark.parametrize("locked", [False, True])
+def test_deceleration_lane_locked__a_cav_on_it_cannot_change_back(locked):
+    cfg = RampConfig(
+        hv_flows=(0.0, 0.0, 0.0), n_cavs=1, deceleration_lane_locked=locked
+    )
+    sim = RampSimulator(cfg)
+    sim.reset(0)
+    sim.state.x[0] = 800.0
+    sim.state.lane[0] = sim.state.target_lane[0] = AUX_LANE
+    report = sim.step(np.zeros(1), np.array([-1]))  # back toward lane 0
+    assert report.lane_change_started[0] == (not locked)
+    assert report.lane_command_ignored[0] == locked
+    assert not report.lane_change_refused[0]  # not the guard's refusal
+    # The acceleration lane's merge is untouched by the lock.
+    sim.reset(0)
+    sim.state.x[0] = 100.0
+    assert sim.step(np.zeros(1), np.array([-1])).lane_change_started[0]
+
+
+@pytest.mark.parametrize("value", [1, "yes", None])
+def test_deceleration_lane_locked__not_a_bool__raises(value):
+    with pytest.raises(ValueError, match="deceleration_lane_locked"):
+        RampConfig(deceleration_lane_locked=value)
+
+
 GUARDED = RampConfig(hv_flows=(0.0, 0.0, 0.0), n_cavs=1, cav_safe_braking=4.0)
 
 

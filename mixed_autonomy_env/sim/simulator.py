@@ -357,7 +357,10 @@ class RampSimulator:
             (lane >= SLOW_LANE) & (target >= SLOW_LANE) & (target <= FAST_LANE)
         )
         onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
-        merge_in = (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | in_diverge)
+        back_off_exit = in_diverge & (not cfg.deceleration_lane_locked)
+        merge_in = (
+            (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | back_off_exit)
+        )
         ok = wants & ~s.changing[:m] & (main_to_main | onto_exit | merge_in)
         refused = np.zeros(m, dtype=bool)
         if cfg.cav_safe_braking is not None and ok.any():
