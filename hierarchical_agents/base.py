@@ -483,17 +483,29 @@ class CAVAlgorithm(ABC):
             compressed = f.read(2) == b"\x1f\x8b"  # gzip's magic number
         with (gzip.open if compressed else open)(path, "rb") as f:
             buffers = pickle.load(f)
+        self.set_replay_buffers(buffers, source=str(path))
+
+    def set_replay_buffers(self, buffers: dict[str, Any], source: str) -> None:
+        """Replace the replay buffers by saved ones (see ``load_replay_buffer``).
+
+        Args:
+            buffers: Buffers by name, as ``replay_buffer`` returns them.
+            source: Where they were read, for the error message.
+
+        Raises:
+            ValueError: if they are not the buffers this model's settings build.
+        """
         current = self._replay_buffers()
         if set(buffers) != set(current):
             raise ValueError(
-                f"{path} holds replay buffers {sorted(buffers)}, this "
+                f"{source} holds replay buffers {sorted(buffers)}, this "
                 f"{type(self).__name__} has {sorted(current)}"
             )
         for name, buffer in buffers.items():
             saved, wanted = buffer.layout(), current[name].layout()
             if saved != wanted:
                 raise ValueError(
-                    f"{path}: the saved {name!r} replay buffer is {saved}, this "
+                    f"{source}: the saved {name!r} replay buffer is {saved}, this "
                     f"model's settings build {wanted}; load it into a model "
                     "with the settings that saved it"
                 )

@@ -25,6 +25,7 @@ targets are one-step (``n_steps`` = 1, the default).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -119,6 +120,7 @@ class GraphReplayBuffer:
         self.pos = 0
         self.full = False
         self._valid_flat: np.ndarray | None = None  # cache, see ``_valid_indices``
+        self._unsaved = (0, 0)  # rows [lo, hi) written since ``mark_saved``
 
     def __len__(self) -> int:
         """Number of stored transitions."""
@@ -142,13 +144,17 @@ class GraphReplayBuffer:
             **({"gamma": self.gamma} if self.n_steps > 1 else {}),
         }
 
+    @property
+    def filled(self) -> int:
+        """Number of snapshot rows in use."""
+        return self.buffer_size if self.full else self.pos
+
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the filled snapshots only (the arrays are preallocated)."""
         state = self.__dict__.copy()
         state["_valid_flat"] = None
-        filled = self.buffer_size if self.full else self.pos
         for name in self._ARRAYS:
-            state[name] = state[name][:filled]
+            state[name] = state[name][: self.filled]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -162,6 +168,42 @@ class GraphReplayBuffer:
         state.setdefault("n_steps", 1)  # pickles of 0.3: one-step returns
         state.setdefault("gamma", 0.99)
         self.__dict__.update(state)
+        self._unsaved = (0, self.filled)  # saved nowhere this buffer knows of
+
+    # ------------------------------------------------- incremental checkpoints
+    def unsaved_rows(self) -> tuple[int, int]:
+        """Rows ``[lo, hi)`` that hold every row written since ``mark_saved``.
+
+        A transition completes a snapshot that may precede the last save (an
+        L transition spans Δ steps), so ``lo`` can lie below that save's end;
+        after a wrap-around the range covers the whole buffer.
+        """
+        return self._unsaved
+
+    def mark_saved(self) -> None:
+        """Record that every row written so far is saved."""
+        self._unsaved = (0, 0)
+
+    def rows(self, lo: int, hi: int) -> dict[str, np.ndarray]:
+        """Views of rows ``[lo, hi)`` of every per-snapshot array."""
+        return {name: getattr(self, name)[lo:hi] for name in self._ARRAYS}
+
+    def write_rows(self, lo: int, rows: dict[str, np.ndarray]) -> None:
+        """Put rows saved by ``rows`` back, from row ``lo`` on."""
+        for name in self._ARRAYS:
+            getattr(self, name)[lo : lo + len(rows[name])] = rows[name]
+        self._valid_flat = None
+
+    def without_rows(self) -> GraphReplayBuffer:
+        """A shallow copy that pickles everything but the rows (shared state)."""
+        shell = copy.copy(self)
+        for name in self._ARRAYS:
+            setattr(shell, name, getattr(self, name)[:0])
+        return shell
+
+    def _written(self, row: int) -> None:
+        lo, hi = self._unsaved
+        self._unsaved = (row, row + 1) if lo >= hi else (min(lo, row), max(hi, row + 1))
 
     def add_observation(self, obs: dict[str, np.ndarray]) -> int:
         """Store a snapshot and return its index (overwrites the oldest).
@@ -175,6 +217,7 @@ class GraphReplayBuffer:
         self.node_mask[i] = obs[NODE_MASK]
         self.valid[i] = False
         self._valid_flat = None
+        self._written(i)
         self.pos = (i + 1) % self.buffer_size
         self.full = self.full or self.pos == 0
         return i
@@ -201,6 +244,7 @@ class GraphReplayBuffer:
         slots = np.asarray(slots, dtype=bool)
         self.valid[index] |= slots
         self._valid_flat = None
+        self._written(index)
         self.actions[index, slots] = np.asarray(actions)[slots]
         self.rewards[index, slots] = np.asarray(rewards)[slots]
         self.dones[index, slots] = np.asarray(dones, dtype=np.float32)[slots]

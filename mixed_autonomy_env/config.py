@@ -165,6 +165,7 @@ def _check_ranges(ranges: object) -> tuple[tuple[float, float], ...]:
 CONFIG_FIELDS_ADDED_LATER: dict[str, Any] = {
     "route_deadlines_ahead_only": False,
     "route_feature_scale": 250.0,
+    "deceleration_lane_locked": False,
 }
 """``RampConfig`` fields added after benchmark folders began to record the
 resolved config, each with the value the env before it behaved as: a

@@ -261,6 +261,37 @@ def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
     assert len(read_csv(folder / "train_episodes.csv")) == 2
 
 
+def test_killed_cell__resumes_from_its_replay_checkpoint(tmp_path, monkeypatch):
+    from hierarchical_agents.benchmark import cell as cell_module
+
+    spec = cell_module.CellSpec(
+        algorithm="PAH-DNN",
+        seed=3,
+        out_dir=str(tmp_path),
+        train_episodes=3,
+        test_episodes=1,
+        checkpoint_every=1,
+        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+    )
+    save = cell_module.EpisodeRecorder.checkpoint
+
+    def killed_after_two(recorder):
+        save(recorder)
+        if recorder.model.num_episodes == 2:
+            raise RuntimeError("killed")
+
+    monkeypatch.setattr(cell_module.EpisodeRecorder, "checkpoint", killed_after_two)
+    assert cell_module.run_cell(spec).status == "failed"
+    folder = spec.folder
+    assert (folder / "replay" / "manifest.pkl.gz").exists()
+    assert len(list((folder / "replay").glob("chunk_*"))) == 2  # one per save
+    monkeypatch.undo()
+    result = cell_module.run_cell(spec)
+    assert result.status == "done", result.error
+    assert (result.resumed_from, result.train_episodes) == (2, 3)
+    assert not (folder / "replay").exists()  # training state goes at the end
+
+
 def test_ray_backend__runs_cells_as_tasks(tmp_path):
     pytest.importorskip("ray")  # the optional "distributed" extra
     proc = _run(tmp_path, "--backend", "ray", "--algos", "PAH-DNN")

@@ -3,7 +3,8 @@
 A cell's folder holds everything it produced::
 
     cells/<algorithm>/seed_<s>/
-        checkpoint.zip, replay.pkl   resumable training state (while training)
+        checkpoint.zip, replay/      resumable training state (while training;
+                                     replay/: ``ReplayCheckpoint``'s chunks)
         train_episodes.csv           one row per training episode
         model.zip                    the trained model
         validation.csv               with validation on: one row per
@@ -45,6 +46,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import shutil
 import time
 import traceback
 from collections.abc import Callable
@@ -59,6 +61,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from hierarchical_agents.benchmark.profiles import RULE_BASED, RULE_BASED_PLAN
 from hierarchical_agents.benchmark.progress import EpisodeProgress
 from hierarchical_agents.benchmark.provenance import provenance
+from hierarchical_agents.benchmark.replay_checkpoint import ReplayCheckpoint
 from hierarchical_agents.benchmark.storage import (
     read_json,
     write_atomically,
@@ -156,6 +159,8 @@ SETTINGS_FILE = "settings.json"
 TEST_FILE = "test_episodes.csv"
 FINAL_TEST_FILE = "test_episodes_final.csv"
 """With validation on: the final model's test, beside the tested model's."""
+REPLAY_DIR = "replay"
+LEGACY_REPLAY_FILE = "replay.pkl"  # one pickle of every buffer (earlier folders)
 REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", TEST_FILE)
 """What a rerun would reuse from a cell folder (so settings must match)."""
 
@@ -338,6 +343,7 @@ class EpisodeRecorder(BaseCallback):
         spec: The cell.
         rows: Training-episode rows so far (kept across resumes).
         elapsed: Training seconds spent in earlier runs.
+        replay: Where checkpoints put the replay buffers.
         validation: Validates every ``spec.validate_every`` episodes and at
             the end; None with validation off.
     """
@@ -347,10 +353,12 @@ class EpisodeRecorder(BaseCallback):
         spec: CellSpec,
         rows: list[dict[str, float]],
         elapsed: float,
+        replay: ReplayCheckpoint,
         validation: Validation | None = None,
     ):
         super().__init__()
         self.spec = spec
+        self.replay = replay
         self.rows = rows
         self.elapsed = elapsed
         self.validation = validation
@@ -401,7 +409,8 @@ class EpisodeRecorder(BaseCallback):
     def checkpoint(self) -> None:
         """Save model, replay buffer and episode log (each atomically)."""
         folder = self.spec.folder
-        write_atomically(folder / "replay.pkl", self.model.save_replay_buffer)
+        self.replay.save(self.model.replay_buffer)
+        (folder / LEGACY_REPLAY_FILE).unlink(missing_ok=True)  # now superseded
         write_csv(folder / "train_episodes.csv", self.rows)
         write_json(folder / "train_state.json", {"seconds": self.seconds()})
         # The model last: its presence means the other files match it.
@@ -455,8 +464,9 @@ def run_cell(spec: CellSpec) -> CellResult:
         return CellResult(spec.algorithm, spec.seed, "failed", error=error)
     (folder / "error.txt").unlink(missing_ok=True)
     write_json(result_file, asdict(result))
-    for name in ("checkpoint.zip", "replay.pkl", "train_state.json"):
+    for name in ("checkpoint.zip", LEGACY_REPLAY_FILE, "train_state.json"):
         (folder / name).unlink(missing_ok=True)
+    shutil.rmtree(folder / REPLAY_DIR, ignore_errors=True)
     return result
 
 
@@ -539,9 +549,13 @@ def _train_and_test(spec: CellSpec) -> CellResult:
         elapsed = read_json(folder / "train_state.json")["seconds"]
         resumed_from = model.num_episodes
     else:
+        replay = ReplayCheckpoint(folder / REPLAY_DIR)
         if checkpoint.exists():
             model = load_algorithm(str(checkpoint), env=env)
-            model.load_replay_buffer(folder / "replay.pkl")
+            if replay.exists():
+                model.set_replay_buffers(replay.load(), source=str(replay.folder))
+            else:  # a folder checkpointed before ReplayCheckpoint
+                model.load_replay_buffer(folder / LEGACY_REPLAY_FILE)
             rows = read_csv(folder / "train_episodes.csv")[: model.num_episodes]
             elapsed = read_json(folder / "train_state.json")["seconds"]
         else:
@@ -551,7 +565,7 @@ def _train_and_test(spec: CellSpec) -> CellResult:
             rows, elapsed = [], 0.0
         resumed_from = model.num_episodes
         recorder = EpisodeRecorder(
-            spec, rows, elapsed, _validation(spec, model.num_episodes)
+            spec, rows, elapsed, replay, _validation(spec, model.num_episodes)
         )
         remaining = spec.train_episodes - model.num_episodes
         if remaining > 0:
