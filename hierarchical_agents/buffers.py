@@ -25,7 +25,6 @@ targets are one-step (``n_steps`` = 1, the default).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -196,7 +195,8 @@ class GraphReplayBuffer:
 
     def without_rows(self) -> GraphReplayBuffer:
         """A shallow copy that pickles everything but the rows (shared state)."""
-        shell = copy.copy(self)
+        shell = object.__new__(type(self))  # not copy.copy: it would allocate
+        shell.__dict__.update(self.__dict__)  # the rows through __setstate__
         for name in self._ARRAYS:
             setattr(shell, name, getattr(self, name)[:0])
         return shell
