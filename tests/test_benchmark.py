@@ -222,23 +222,29 @@ def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
     assert "(reused 2 finished cells)" in _run(copy, *args).stdout
 
 
+def _tiny_cell(out_dir, seed: int, train_episodes: int):
+    """A PAH-DNN cell of 20 s episodes that checkpoints after every episode."""
+    from hierarchical_agents.benchmark.cell import CellSpec
+
+    return CellSpec(
+        algorithm="PAH-DNN",
+        seed=seed,
+        out_dir=str(out_dir),
+        train_episodes=train_episodes,
+        test_episodes=1,
+        checkpoint_every=1,
+        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+    )
+
+
 def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
     from hierarchical_agents.benchmark.cell import (
-        CellSpec,
         read_csv,
         run_cell,
         write_settings,
     )
 
-    spec = CellSpec(
-        algorithm="PAH-DNN",
-        seed=3,
-        out_dir=str(tmp_path),
-        train_episodes=2,
-        test_episodes=1,
-        checkpoint_every=1,
-        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
-    )
+    spec = _tiny_cell(tmp_path, seed=3, train_episodes=2)
     first = run_cell(dataclasses.replace(spec, train_episodes=1))
     assert first.status == "done"
     # Pretend the 2-episode run was killed after its first checkpoint: put
@@ -264,14 +270,10 @@ def test_interrupted_cell__resumes_from_its_checkpoint(tmp_path):
 def test_killed_cell__resumes_from_its_replay_checkpoint(tmp_path, monkeypatch):
     from hierarchical_agents.benchmark import cell as cell_module
 
-    spec = cell_module.CellSpec(
-        algorithm="PAH-DNN",
-        seed=3,
-        out_dir=str(tmp_path),
-        train_episodes=3,
-        test_episodes=1,
-        checkpoint_every=1,
-        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
+    learns = {"learning_starts": 50, "train_freq": 20, "gradient_steps": 2}
+    spec = dataclasses.replace(
+        _tiny_cell(tmp_path, seed=3, train_episodes=3),
+        overrides={"lane": learns, "follow": learns},  # replay matters from step 50
     )
     save = cell_module.EpisodeRecorder.checkpoint
 
@@ -290,6 +292,11 @@ def test_killed_cell__resumes_from_its_replay_checkpoint(tmp_path, monkeypatch):
     assert result.status == "done", result.error
     assert (result.resumed_from, result.train_episodes) == (2, 3)
     assert not (folder / "replay").exists()  # training state goes at the end
+    # Nothing lost: the resumed run trains as the uninterrupted one.
+    whole = dataclasses.replace(spec, out_dir=str(tmp_path / "whole"))
+    assert cell_module.run_cell(whole).status == "done"
+    logs = [(s.folder / "train_episodes.csv").read_text() for s in (spec, whole)]
+    assert logs[0] == logs[1]
 
 
 def test_ray_backend__runs_cells_as_tasks(tmp_path):
@@ -300,17 +307,9 @@ def test_ray_backend__runs_cells_as_tasks(tmp_path):
 
 
 def test_validation__tests_the_best_model_and_leaves_training_unchanged(tmp_path):
-    from hierarchical_agents.benchmark.cell import CellSpec, read_csv, run_cell
+    from hierarchical_agents.benchmark.cell import read_csv, run_cell
 
-    spec = CellSpec(
-        algorithm="PAH-DNN",
-        seed=2,
-        out_dir=str(tmp_path / "plain"),
-        train_episodes=3,
-        test_episodes=1,
-        checkpoint_every=1,
-        env_config={"episode_seconds": 20.0, "cav_spawn_window": 5.0},
-    )
+    spec = _tiny_cell(tmp_path / "plain", seed=2, train_episodes=3)
     validated = dataclasses.replace(
         spec, out_dir=str(tmp_path / "validated"), validate_every=2, validate_episodes=2
     )
