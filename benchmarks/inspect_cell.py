@@ -7,8 +7,11 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
 1. the outcome counts and each trip's lanes along the road (``x:lane`` where
    the CAV entered each lane; lane -1 is the auxiliary lane, the acceleration
    lane near the start and the deceleration lane near the end), where it was
-   last seen and its last lane command with how long before the end it came,
-   the failed trips only unless ``--all-trips``; then how many crashes
+   last seen and its last lane command with how long before the end it came
+   and the CAV's κ toward the front and rear neighbour of the lane the
+   command points to (1: a gap of at most half the safe distance, or a
+   vehicle alongside), the failed trips only unless ``--all-trips``; then how
+   many crashes
    happened in the step of a lane decision, by command;
 2. where stopped CAVs first came to rest;
 3. for a hierarchical learner, L's mean Q-values per lane and position bin
@@ -42,17 +45,18 @@ def print_trips(record: Replay, all_trips: bool) -> None:
     )
     print(
         "\n| episode | uid | outcome | lanes (x [m]:lane) | last seen (x [m]:lane) "
-        "| last lane command (s before the end) |\n"
+        "| last lane command (s before the end; κ front / rear toward its lane) |\n"
         "| --- | --- | --- | --- | --- | --- |"
     )
     for t in record.trips:
         if all_trips or t.outcome != "exited":
             lanes = " ".join(f"{x:.0f}:{lane}" for x, lane in t.lanes)
-            command = (
-                "none"
-                if t.last_command is None
-                else f"{t.last_command} ({t.command_age:.1f})"
-            )
+            command = "none"
+            if t.last_command is not None:
+                front, rear = t.command_kappa
+                command = (
+                    f"{t.last_command} ({t.command_age:.1f}; {front:.2f} / {rear:.2f})"
+                )
             print(
                 f"| {t.episode} | {t.uid} | {t.outcome} | {lanes} "
                 f"| {t.end_x:.0f}:{t.end_lane} | {command} |"

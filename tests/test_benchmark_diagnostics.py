@@ -90,14 +90,17 @@ def test_inspect_cell_script__prints_every_trip_with_its_end_and_last_command(ce
     assert rows[0][3:] == [
         "lanes (x [m]:lane)",
         "last seen (x [m]:lane)",
-        "last lane command (s before the end)",
+        "last lane command (s before the end; κ front / rear toward its lane)",
     ]
     trips = rows[1:]
     assert len(trips) == len(record.trips) == 10
     for printed, trip in zip(trips, record.trips, strict=True):
         assert printed[:3] == [str(trip.episode), str(trip.uid), trip.outcome]
         assert printed[4] == f"{trip.end_x:.0f}:{trip.end_lane}"
-        assert printed[5] == f"{trip.last_command} ({trip.command_age:.1f})"
+        front, rear = trip.command_kappa
+        assert printed[5] == (
+            f"{trip.last_command} ({trip.command_age:.1f}; {front:.2f} / {rear:.2f})"
+        )
     crashed = sum(t.outcome == "crashed" for t in record.trips)
     assert (f"of {crashed} crashes in the step of a lane decision" in run.stdout) == (
         crashed > 0
@@ -109,6 +112,10 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
     record = replay(model, env, seed, 1)
     obs, info = env.reset(seed=seed)
     expected, state, done = [], None, False
+    # nodes_L = [v, y, l, κ_1..κ_6, I, ...]: (front, rear) toward the lane of
+    # left (κ_2, κ_5), keep (κ_1, κ_4), right (κ_3, κ_6).
+    columns = {0: [4, 7], 1: [3, 6], 2: [5, 8]}
+    last_kappa = {}  # uid -> κ pair of its last decision
     while not done:
         deciding = info["lane_decision"] & (obs["cav_mask"] == 1)
         if deciding.any():
@@ -117,11 +124,16 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
         action, state = model.predict(
             obs, state, deterministic=True, lane_decision=info["lane_decision"]
         )
+        for i in np.flatnonzero(deciding):
+            uid = int(env.simulator.state.uid[i])
+            pair = obs["nodes_L"][i, columns[action["lane"][i]]]
+            last_kappa[uid] = (float(pair[0]), float(pair[1]))
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     assert len(record.decisions) == len(expected) > 0
     for decision, q in zip(record.decisions, expected, strict=True):
         np.testing.assert_array_equal(decision.q_values, q)
+    assert {t.uid: t.command_kappa for t in record.trips} == last_kappa
 
 
 @pytest.mark.parametrize(("plan", "top_lane"), [("slow_lane", 0), ("fast_lane", 2)])

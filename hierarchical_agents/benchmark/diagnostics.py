@@ -10,8 +10,11 @@ env and tested model) and records what the shares leave out:
 - where a CAV first came to rest (speed below :data:`STOPPED_SPEED`): the
   acceleration-lane stall behind a timeout;
 - where a trip ended and the lane command of its last lane decision, with how
-  long before the end it came: a crash on the step of a "left" reads as a
-  lane change into a vehicle alongside, one long after it as a rear-end;
+  long before the end it came and the CAV's own safety coefficients κ toward
+  the front and the rear neighbour of the lane the command points to (its own
+  lane for "keep"): a crash on the step of a "left" with κ = 1 toward the
+  rear reads as a change in front of a vehicle that could not brake, one long
+  after the command as a rear-end;
 - with a hierarchical learner, the L network's Q-values (left, keep, right) at
   every lane decision, with the CAV's position and lane:
   :func:`q_values_by_position` averages them over position bins, which shows
@@ -38,6 +41,7 @@ from hierarchical_agents.pah import PAH
 from hierarchical_agents.registry import load_algorithm
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
+from mixed_autonomy_env.observation import feature_names
 from mixed_autonomy_env.scripted import ScriptedPolicy
 
 STOPPED_SPEED = 0.5
@@ -45,6 +49,13 @@ STOPPED_SPEED = 0.5
 
 LANE_COMMANDS = ("left", "keep", "right")
 """L's actions in Q-value column order."""
+
+COMMAND_KAPPAS = (
+    ("kappa_2", "kappa_5"),
+    ("kappa_1", "kappa_4"),
+    ("kappa_3", "kappa_6"),
+)
+"""The (front, rear) κ features toward the lane of each command, in that order."""
 
 
 @dataclass
@@ -67,6 +78,10 @@ class Trip:
             its last lane decision; None if it made none.
         command_age: Time [s] from that decision to the end of the trip (0.0
             when the trip ended in the step the command was given).
+        command_kappa: The CAV's (front, rear) κ toward the lane of that
+            command, as its L observation showed them at the decision
+            (κ_2, κ_5 for "left", κ_3, κ_6 for "right", κ_1, κ_4 for "keep");
+            None if it made no decision.
     """
 
     episode: int
@@ -78,6 +93,7 @@ class Trip:
     end_lane: int = 0
     last_command: str | None = None
     command_age: float | None = None
+    command_kappa: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -122,6 +138,8 @@ def replay(
     record = Replay()
     m = model.n_cavs
     dt = env.cfg.dt
+    names = feature_names(env.cfg.graph, env.cfg.route_features)[0]
+    kappa_columns = [[names.index(k) for k in pair] for pair in COMMAND_KAPPAS]
     for k in range(n_episodes):
         obs, info = env.reset(seed=seed + k)
         open_trips: dict[int, Trip] = {}
@@ -145,8 +163,11 @@ def replay(
                 if trip.command_age is not None:
                     trip.command_age += dt
             for i in np.flatnonzero(deciding):
-                open_trips[i].last_command = LANE_COMMANDS[int(action["lane"][i])]
+                command = int(action["lane"][i])
+                front, rear = obs["nodes_L"][i, kappa_columns[command]]
+                open_trips[i].last_command = LANE_COMMANDS[command]
                 open_trips[i].command_age = 0.0
+                open_trips[i].command_kappa = (float(front), float(rear))
             obs, _, terminated, truncated, info = env.step(action)
             done = bool(terminated or truncated)
             for i, outcome in enumerate(info["outcome"]):
