@@ -48,6 +48,7 @@ class ReplayCheckpoint:
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
         self._held: dict[str, weakref.ref[GraphReplayBuffer]] = {}
+        self._chunks: list[str] = []  # the chunks of the held buffers' rows
 
     def exists(self) -> bool:
         """Whether the folder holds a complete checkpoint."""
@@ -58,7 +59,7 @@ class ReplayCheckpoint:
         incremental = set(buffers) == set(self._held) and all(
             self._held[name]() is buffer for name, buffer in buffers.items()
         )
-        chunks = self._read_manifest()["chunks"] if incremental else []
+        chunks = self._chunks if incremental else []
         ranges = {
             name: buffer.unsaved_rows() if incremental else (0, buffer.filled)
             for name, buffer in buffers.items()
@@ -85,6 +86,7 @@ class ReplayCheckpoint:
         for buffer in buffers.values():
             buffer.mark_saved()
         self._held = {name: weakref.ref(b) for name, b in buffers.items()}
+        self._chunks = chunks
 
     def load(self) -> dict[str, GraphReplayBuffer]:
         """The buffers the folder holds, rows included.
@@ -92,7 +94,7 @@ class ReplayCheckpoint:
         Raises:
             FileNotFoundError: if the folder holds no checkpoint.
         """
-        manifest = self._read_manifest()
+        manifest = _load(self.folder / MANIFEST)
         buffers: dict[str, GraphReplayBuffer] = manifest["buffers"]
         for chunk in manifest["chunks"]:
             for name, (lo, rows) in _load(self.folder / chunk).items():
@@ -100,10 +102,8 @@ class ReplayCheckpoint:
         for buffer in buffers.values():
             buffer.mark_saved()
         self._held = {name: weakref.ref(b) for name, b in buffers.items()}
+        self._chunks = manifest["chunks"]
         return buffers
-
-    def _read_manifest(self) -> dict[str, Any]:
-        return _load(self.folder / MANIFEST)
 
     def _last_chunk_number(self) -> int:
         numbers = [
