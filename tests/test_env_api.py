@@ -206,6 +206,30 @@ def test_lane_command_off_decision_step__is_not_executed():
     assert not info["lane_command_ignored"][0]
 
 
+def test_lane_action_mask__tells_which_read_commands_run():
+    """In default traffic with random commands: a command read on a decision
+    step is ignored exactly where the mask returned before it said False."""
+    env = MixedAutonomyRampEnv(config=SHORT)
+    _, info = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    read = ignored_where_masked = 0
+    for _ in range(300):
+        lane = rng.integers(0, 3, size=5)
+        mask, deciding = info["lane_action_mask"], info["lane_decision"]
+        assert mask.shape == (5, 3) and mask[:, 1].all()
+        _, _, term, trunc, info = env.step({"lane": lane, "accel": np.zeros(5)})
+        allowed = mask[np.arange(5), lane]
+        assert (info["lane_command_ignored"] == (deciding & ~allowed)).all()
+        read += int(deciding.sum())
+        ignored_where_masked += int((deciding & ~allowed).sum())
+        if term or trunc:
+            break
+    assert read > 50 and ignored_where_masked > 10  # both cases occurred
+    penv = parallel_env(config=SHORT)
+    _, infos = penv.reset(seed=3)
+    assert infos["cav_0"]["lane_action_mask"].shape == (3,)
+
+
 def test_trajectories__recorded_when_asked():
     env = MixedAutonomyRampEnv(config={"record_trajectories": True, **SHORT})
     env.reset(seed=0)

@@ -252,6 +252,49 @@ def test_deceleration_lane_locked__not_a_bool__raises(value):
         RampConfig(deceleration_lane_locked=value)
 
 
+# (x [m], lane, locked) -> allowed (left, keep, right); road of RampConfig().
+ALLOWED_CASES = [
+    ((40.0, AUX_LANE, False), (False, True, False)),  # on-ramp: before the merge
+    ((100.0, AUX_LANE, False), (True, True, False)),  # acceleration lane
+    ((100.0, SLOW_LANE, False), (True, True, False)),  # no lane right of lane 0
+    ((500.0, FAST_LANE, False), (False, True, True)),  # no lane left of lane 2
+    ((800.0, SLOW_LANE, False), (True, True, True)),  # onto the deceleration lane
+    ((800.0, AUX_LANE, False), (True, True, False)),  # back off it
+    ((800.0, AUX_LANE, True), (False, True, False)),  # ... unless locked
+]
+
+
+@pytest.mark.parametrize(("where", "expected"), ALLOWED_CASES)
+def test_lane_commands_allowed__follows_the_road(where, expected):
+    x, lane, locked = where
+    cfg = RampConfig(
+        hv_flows=(0.0, 0.0, 0.0), n_cavs=1, deceleration_lane_locked=locked
+    )
+    sim = RampSimulator(cfg)
+    sim.reset(0)
+    sim.state.x[0] = x
+    sim.state.lane[0] = sim.state.target_lane[0] = lane
+    assert tuple(sim.lane_commands_allowed()[0]) == expected
+    for column, command in enumerate((-1, 0, 1)):  # what a step then does
+        sim.reset(0)
+        sim.state.x[0] = x
+        sim.state.lane[0] = sim.state.target_lane[0] = lane
+        report = sim.step(np.zeros(1), np.array([command]))
+        assert report.lane_change_started[0] == (expected[column] and command != 0)
+        assert report.lane_command_ignored[0] == (not expected[column])
+
+
+def test_lane_commands_allowed__only_keep_while_changing_or_off_the_road():
+    sim = RampSimulator(EMPTY)
+    sim.reset(0)
+    sim.state.x[0] = 500.0
+    sim.state.lane[0] = sim.state.target_lane[0] = 1
+    assert sim.step(np.zeros(1), np.array([-1])).lane_change_started[0]
+    assert tuple(sim.lane_commands_allowed()[0]) == (False, True, False)
+    sim.state.active[0] = False
+    assert tuple(sim.lane_commands_allowed()[0]) == (False, True, False)
+
+
 GUARDED = RampConfig(hv_flows=(0.0, 0.0, 0.0), n_cavs=1, cav_safe_braking=4.0)
 
 

@@ -46,6 +46,9 @@ class SlotStep:
         truncated: The CAV was still driving at the time limit.
         lane_decision: The next action's lane command will be read.
         lane_command_ignored: This step's lane command was read but not run.
+        lane_action_mask: [M, 3] bool, the lane actions (left, keep, right)
+            the road lets the next action run (``RampSimulator.
+            lane_commands_allowed``; the lane-change guard not included).
         acted: The slot's commands of this step were applied (it was on the
             road when the step began).
         outcome: Outcome label of each slot (``"pending"``, ``"driving"``,
@@ -65,6 +68,7 @@ class SlotStep:
     truncated: np.ndarray
     lane_decision: np.ndarray
     lane_command_ignored: np.ndarray
+    lane_action_mask: np.ndarray
     acted: np.ndarray
     outcome: np.ndarray
     episode_over: bool
@@ -203,6 +207,7 @@ class RampEpisode:
             truncated=truncated,
             lane_decision=self.decision_due(),
             lane_command_ignored=ignored,
+            lane_action_mask=sim.lane_commands_allowed(),
             acted=acted,
             outcome=_OUTCOME_LABELS[sim.outcome],
             episode_over=over,

@@ -44,6 +44,7 @@ def slot_info(result: SlotStep, state: TrafficState, i: int) -> dict:
     info = {
         "lane_decision": bool(result.lane_decision[i]),
         "lane_command_ignored": bool(result.lane_command_ignored[i]),
+        "lane_action_mask": result.lane_action_mask[i].copy(),
         "reward_L": float(result.reward_L[i]),
         "reward_F": float(result.reward_F[i]),
         "reward_terms": {k: float(v[i]) for k, v in result.reward_terms.items()},
@@ -63,6 +64,7 @@ def joint_info(result: SlotStep, state: TrafficState, n_cavs: int) -> dict:
     info = {
         "lane_decision": result.lane_decision.copy(),
         "lane_command_ignored": result.lane_command_ignored.copy(),
+        "lane_action_mask": result.lane_action_mask.copy(),
         "reward_L": result.reward_L.copy(),
         "reward_F": result.reward_F.copy(),
         "reward_terms": {k: v.copy() for k, v in result.reward_terms.items()},

@@ -335,6 +335,43 @@ class RampSimulator:
         return accel, lane_command.astype(np.int64)
 
     # ------------------------------------------------------------ lane changes
+    def lane_commands_allowed(self) -> np.ndarray:
+        """Which lane commands the road lets each CAV slot run now.
+
+        The road's rules only, not the lane-change guard (which depends on the
+        gaps at the step): a change may not leave lane 2 to the left or the
+        road to the right, the acceleration lane merges only within the merge
+        zone, lane 0 leads onto the deceleration lane only within the diverge
+        zone (and back off it unless ``cfg.deceleration_lane_locked``), and no
+        command runs while a change is under way. "keep" is always allowed.
+
+        Returns:
+            [M, 3] bool, columns left, keep, right (the env's lane actions
+            0, 1, 2, i.e. the commands -1, 0, +1); rows of CAVs that are not
+            on the road allow "keep" only.
+        """
+        cfg, s, m = self.cfg, self.state, self.n_cavs
+        lane, x = s.lane[:m], s.x[:m]
+        in_merge = (x >= cfg.merge_start) & (x < cfg.merge_end)
+        in_diverge = (x >= cfg.diverge_start) & (x < cfg.diverge_end)
+        free = s.active[:m] & ~s.changing[:m]
+        allowed = np.zeros((m, 3), dtype=bool)
+        for column, command in enumerate((LANE_LEFT, LANE_KEEP, LANE_RIGHT)):
+            if command == LANE_KEEP:
+                continue
+            target = lane - command  # left (-1) -> toward lane 2
+            main_to_main = (
+                (lane >= SLOW_LANE) & (target >= SLOW_LANE) & (target <= FAST_LANE)
+            )
+            onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
+            back_off_exit = in_diverge & (not cfg.deceleration_lane_locked)
+            merge_in = (
+                (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | back_off_exit)
+            )
+            allowed[:, column] = free & (main_to_main | onto_exit | merge_in)
+        allowed[:, 1] = True
+        return allowed
+
     def _start_cav_lane_changes(
         self, command: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -348,20 +385,9 @@ class RampSimulator:
         wants = s.active[:m] & (command != LANE_KEEP)
         if not wants.any():
             return wants, wants.copy(), wants.copy()
-        lane = s.lane[:m]
-        target = lane - command  # left (-1) -> toward lane 2
-        x = s.x[:m]
-        in_merge = (x >= cfg.merge_start) & (x < cfg.merge_end)
-        in_diverge = (x >= cfg.diverge_start) & (x < cfg.diverge_end)
-        main_to_main = (
-            (lane >= SLOW_LANE) & (target >= SLOW_LANE) & (target <= FAST_LANE)
-        )
-        onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
-        back_off_exit = in_diverge & (not cfg.deceleration_lane_locked)
-        merge_in = (
-            (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | back_off_exit)
-        )
-        ok = wants & ~s.changing[:m] & (main_to_main | onto_exit | merge_in)
+        allowed = self.lane_commands_allowed()[np.arange(m), command - LANE_LEFT]
+        ok = wants & allowed
+        target = s.lane[:m] - command  # left (-1) -> toward lane 2
         refused = np.zeros(m, dtype=bool)
         if cfg.cav_safe_braking is not None and ok.any():
             refused = ok & ~self._collision_free(target, cfg.cav_safe_braking)
