@@ -38,6 +38,7 @@ CAV_MASK = "cav_mask"
 INFO_REWARD_L = "reward_L"
 INFO_REWARD_F = "reward_F"
 INFO_LANE_DECISION = "lane_decision"
+INFO_LANE_ACTION_MASK = "lane_action_mask"
 INFO_OUTCOME = "outcome"
 INFO_DONE_SLOTS = "done_slots"
 INFO_METRICS = "metrics"
@@ -182,6 +183,38 @@ def lane_decisions(info: Mapping[str, Any], m: int) -> np.ndarray:
     chosen on (from ``reset`` or the previous ``step``).
     """
     return np.asarray(info.get(INFO_LANE_DECISION, np.zeros(m)), dtype=bool)
+
+
+def lane_action_masks(info: Mapping[str, Any], m: int) -> np.ndarray:
+    """Return [M, 3] bool: the lane commands the road lets each slot run next.
+
+    ``info`` is the one returned with the observation the next action is
+    chosen on; it must hold ``"lane_action_mask"``.
+
+    Raises:
+        ValueError: if the info has no mask of shape [M, 3].
+    """
+    if INFO_LANE_ACTION_MASK not in info:
+        raise ValueError(
+            f"info has no {INFO_LANE_ACTION_MASK!r}: action masking needs the "
+            "env's lane action mask"
+        )
+    return checked_lane_action_mask(info[INFO_LANE_ACTION_MASK], m)
+
+
+def checked_lane_action_mask(mask: Any, m: int) -> np.ndarray:
+    """``mask`` as [M, 3] bool with "keep" allowed in every row.
+
+    Raises:
+        ValueError: on another shape or a row that forbids "keep".
+    """
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != (m, 3) or not mask[:, 1].all():
+        raise ValueError(
+            f"a lane action mask is [{m}, 3] bool with keep (column 1) allowed "
+            f"everywhere; got {mask.tolist()}"
+        )
+    return mask
 
 
 def _env_config(env: gym.Env | None) -> Any:

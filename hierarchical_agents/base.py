@@ -147,6 +147,7 @@ class CAVAlgorithm(ABC):
         state: Any,
         deterministic: bool,
         lane_decision: np.ndarray | None,
+        action_masks: np.ndarray | None,
     ) -> tuple[dict[str, np.ndarray], Any]:
         """Action for one observation (see ``predict``)."""
 
@@ -364,6 +365,7 @@ class CAVAlgorithm(ABC):
         episode_start: bool | np.ndarray | None = None,
         deterministic: bool = True,
         lane_decision: np.ndarray | None = None,
+        action_masks: np.ndarray | None = None,
     ) -> tuple[dict[str, np.ndarray], Any]:
         """Actions for one (unbatched) observation, SB3's signature.
 
@@ -376,14 +378,25 @@ class CAVAlgorithm(ABC):
             lane_decision: ``info["lane_decision"]`` returned with
                 ``observation`` (which slots' lane command the env reads next);
                 None lets PAH predict it from its clock.
+            action_masks: ``info["lane_action_mask"]`` returned with
+                ``observation`` ([M, 3] bool; sb3-contrib's argument name):
+                needed by a model trained with ``action_masking``, unused
+                otherwise.
 
         Returns:
             ``({"lane": [M] int64, "accel": [M] float32 m/s²}, state)``.
+
+        Raises:
+            ValueError: for a model trained with ``action_masking`` called
+                without ``action_masks`` (the flat D3QN: or without
+                ``lane_decision``).
         """
         if episode_start is not None and bool(np.any(episode_start)):
             state = None
         with torch.inference_mode():
-            return self._act(observation, state, deterministic, lane_decision)
+            return self._act(
+                observation, state, deterministic, lane_decision, action_masks
+            )
 
     # -------------------------------------------------------------- save/load
     def save(self, path: str | Path) -> None:

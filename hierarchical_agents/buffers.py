@@ -53,6 +53,9 @@ class GraphReplaySamples(NamedTuple):
         discounts: [B] float γ^k that multiplies the bootstrap of an n-step
             sample (k ≤ n the transitions it sums; SB3's field of that name),
             or None for one-step samples (the learner's γ).
+        next_action_masks: [B, A] bool, the actions allowed in the next
+            observation (stored with its snapshot), or None for a buffer
+            that keeps no masks.
         indices: [B] int64 flat (snapshot · M + slot) indices of a draw from
             a prioritised buffer (by priority or uniform), for
             ``update_priorities``; None for a ``GraphReplayBuffer`` draw.
@@ -67,6 +70,7 @@ class GraphReplaySamples(NamedTuple):
     weights: Tensor | None = None
     indices: np.ndarray | None = None
     discounts: Tensor | None = None
+    next_action_masks: Tensor | None = None
 
 
 class GraphReplayBuffer:
@@ -81,6 +85,10 @@ class GraphReplayBuffer:
         n_steps: transitions summed into each sample's return (1: one-step).
         gamma: discount per transition of the n-step return (used for
             ``n_steps`` > 1).
+        action_mask_width: A > 0 keeps, with each snapshot, the [M, A] mask
+            of the discrete actions allowed in it (the env's
+            ``lane_action_mask``, or a joint action's version of it) and
+            returns the next snapshot's with each sample; 0 keeps none.
     """
 
     def __init__(
@@ -92,6 +100,7 @@ class GraphReplayBuffer:
         device: torch.device | str = "cpu",
         n_steps: int = 1,
         gamma: float = 0.99,
+        action_mask_width: int = 0,
     ) -> None:
         if buffer_size < 2:
             raise ValueError(f"buffer_size must be >= 2, got {buffer_size}")
@@ -99,6 +108,11 @@ class GraphReplayBuffer:
             raise ValueError(f"n_steps must be >= 1, got {n_steps}")
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+        if action_mask_width < 0 or (action_mask_width and not discrete):
+            raise ValueError(
+                f"action_mask_width must be 0, or > 0 for discrete actions; got "
+                f"{action_mask_width} (discrete={discrete})"
+            )
         self.n_steps = n_steps
         self.gamma = gamma
         n, m = graph_sizes(observation_space)
@@ -116,6 +130,10 @@ class GraphReplayBuffer:
         self.rewards = np.zeros((buffer_size, m), dtype=np.float32)
         self.dones = np.zeros((buffer_size, m), dtype=np.float32)
         self.next_index = np.zeros((buffer_size, m), dtype=np.int64)
+        self._arrays = self._ARRAYS
+        if action_mask_width:
+            self.action_mask = np.zeros((buffer_size, m, action_mask_width), bool)
+            self._arrays = (*self._ARRAYS, "action_mask")
         self.pos = 0
         self.full = False
         self._valid_flat: np.ndarray | None = None  # cache, see ``_valid_indices``
@@ -129,6 +147,13 @@ class GraphReplayBuffer:
         "nodes", "adj", "node_mask", "valid", "actions", "rewards", "dones",
         "next_index",
     )  # fmt: skip
+    """The per-snapshot arrays of every buffer; ``action_mask`` joins them in a
+    buffer that keeps masks (``_arrays`` lists a buffer's own)."""
+
+    @property
+    def action_mask_width(self) -> int:
+        """Actions per stored mask row (0: the buffer keeps no masks)."""
+        return self.action_mask.shape[-1] if "action_mask" in self._arrays else 0
 
     def layout(self) -> dict[str, Any]:
         """What a saved buffer must share with a model's to replace it."""
@@ -141,6 +166,7 @@ class GraphReplayBuffer:
             "actions": self.actions.dtype.name,
             "n_steps": self.n_steps,
             **({"gamma": self.gamma} if self.n_steps > 1 else {}),
+            **({"action_mask_width": w} if (w := self.action_mask_width) else {}),
         }
 
     @property
@@ -152,13 +178,14 @@ class GraphReplayBuffer:
         """Pickle the filled snapshots only (the arrays are preallocated)."""
         state = self.__dict__.copy()
         state["_valid_flat"] = None
-        for name in self._ARRAYS:
+        for name in self._arrays:
             state[name] = state[name][: self.filled]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Restore a pickled buffer at its full capacity."""
-        for name in self._ARRAYS:
+        state.setdefault("_arrays", self._ARRAYS)  # pickles before masks
+        for name in state["_arrays"]:
             filled = state[name]
             array = np.zeros((state["buffer_size"], *filled.shape[1:]), filled.dtype)
             array[: len(filled)] = filled
@@ -185,11 +212,11 @@ class GraphReplayBuffer:
 
     def rows(self, lo: int, hi: int) -> dict[str, np.ndarray]:
         """Views of rows ``[lo, hi)`` of every per-snapshot array."""
-        return {name: getattr(self, name)[lo:hi] for name in self._ARRAYS}
+        return {name: getattr(self, name)[lo:hi] for name in self._arrays}
 
     def write_rows(self, lo: int, rows: dict[str, np.ndarray]) -> None:
         """Put rows saved by ``rows`` back, from row ``lo`` on."""
-        for name in self._ARRAYS:
+        for name in self._arrays:
             getattr(self, name)[lo : lo + len(rows[name])] = rows[name]
         self._valid_flat = None
 
@@ -197,7 +224,7 @@ class GraphReplayBuffer:
         """A shallow copy that pickles everything but the rows (shared state)."""
         shell = object.__new__(type(self))  # not copy.copy: it would allocate
         shell.__dict__.update(self.__dict__)  # the rows through __setstate__
-        for name in self._ARRAYS:
+        for name in self._arrays:
             setattr(shell, name, getattr(self, name)[:0])
         return shell
 
@@ -205,13 +232,36 @@ class GraphReplayBuffer:
         lo, hi = self._unsaved
         self._unsaved = (row, row + 1) if lo >= hi else (min(lo, row), max(hi, row + 1))
 
-    def add_observation(self, obs: dict[str, np.ndarray]) -> int:
+    def add_observation(
+        self, obs: dict[str, np.ndarray], action_mask: np.ndarray | None = None
+    ) -> int:
         """Store a snapshot and return its index (overwrites the oldest).
 
         Args:
             obs: one unbatched env observation (full ``adj``; rows M: dropped).
+            action_mask: [M, A] bool, the actions allowed in ``obs``; needed
+                by (and only by) a buffer that keeps masks.
+
+        Raises:
+            ValueError: on a mask given to a buffer without masks, or missing
+                or of the wrong shape for one with them.
         """
+        width = self.action_mask_width
+        if (action_mask is None) != (width == 0):
+            kept = f"[M, {width}] masks" if width else "no masks"
+            raise ValueError(
+                f"action_mask is {'missing' if width else 'given'}: this buffer "
+                f"keeps {kept}"
+            )
         i = self.pos
+        if width:
+            mask = np.asarray(action_mask, dtype=bool)
+            if mask.shape != (self.n_cavs, width):
+                raise ValueError(
+                    f"action_mask of shape {mask.shape}, expected "
+                    f"({self.n_cavs}, {width})"
+                )
+            self.action_mask[i] = mask
         self.nodes[i] = obs[self.nodes_key]
         self.adj[i] = obs[self.adj_key][: self.n_cavs]
         self.node_mask[i] = obs[NODE_MASK]
@@ -306,6 +356,11 @@ class GraphReplayBuffer:
             weights=self._tensor(weights.astype(np.float32)) if prioritised else None,
             indices=pick if tracked else None,
             discounts=None if discounts is None else self._tensor(discounts),
+            next_action_masks=(
+                self._tensor(self.action_mask[nxt, slots])
+                if self.action_mask_width
+                else None
+            ),
         )
 
     def _returns(
@@ -384,6 +439,7 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         device: torch device of the samples.
         n_steps: transitions summed into each sample's return (1: one-step).
         gamma: discount per transition of the n-step return.
+        action_mask_width: as in ``GraphReplayBuffer``.
     """
 
     def __init__(
@@ -397,9 +453,17 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
         device: torch.device | str = "cpu",
         n_steps: int = 1,
         gamma: float = 0.99,
+        action_mask_width: int = 0,
     ) -> None:
         super().__init__(
-            buffer_size, observation_space, dimension, discrete, device, n_steps, gamma
+            buffer_size,
+            observation_space,
+            dimension,
+            discrete,
+            device,
+            n_steps,
+            gamma,
+            action_mask_width,
         )
         if alpha <= 0:
             raise ValueError(f"alpha must be > 0, got {alpha}")
@@ -418,9 +482,11 @@ class PrioritizedGraphReplayBuffer(GraphReplayBuffer):
             "priority_offset": self.priority_offset,
         }
 
-    def add_observation(self, obs: dict[str, np.ndarray]) -> int:
+    def add_observation(
+        self, obs: dict[str, np.ndarray], action_mask: np.ndarray | None = None
+    ) -> int:
         """Store a snapshot; the overwritten one's transitions get priority 0."""
-        i = super().add_observation(obs)
+        i = super().add_observation(obs, action_mask)
         self.priorities.set(self._flat(i, np.arange(self.n_cavs)), 0.0)
         return i
 
@@ -498,17 +564,26 @@ def replay_buffer(
     device: torch.device | str = "cpu",
     n_steps: int = 1,
     gamma: float = 0.99,
+    action_mask_width: int = 0,
 ) -> GraphReplayBuffer:
     """A uniform buffer for α = 0 (the paper), else a prioritised one.
 
     ``n_steps`` and ``gamma`` set the return of each sample (one-step for
-    ``n_steps`` = 1, the paper's).
+    ``n_steps`` = 1, the paper's); ``action_mask_width`` > 0 keeps action
+    masks with the snapshots (``GraphReplayBuffer``).
     """
     if alpha < 0:
         raise ValueError(f"alpha must be >= 0, got {alpha}")
     if alpha == 0:
         return GraphReplayBuffer(
-            buffer_size, observation_space, dimension, discrete, device, n_steps, gamma
+            buffer_size,
+            observation_space,
+            dimension,
+            discrete,
+            device,
+            n_steps,
+            gamma,
+            action_mask_width,
         )
     return PrioritizedGraphReplayBuffer(
         buffer_size,
@@ -519,6 +594,7 @@ def replay_buffer(
         device=device,
         n_steps=n_steps,
         gamma=gamma,
+        action_mask_width=action_mask_width,
     )
 
 
@@ -586,9 +662,14 @@ class StepWriter:
         self.buffer = buffer
         self._pending: _Pending | None = None
 
-    def observe(self, obs: dict[str, np.ndarray]) -> int:
-        """Write the snapshot ``obs``, completing the previous step; its index."""
-        index = self.buffer.add_observation(obs)
+    def observe(
+        self, obs: dict[str, np.ndarray], action_mask: np.ndarray | None = None
+    ) -> int:
+        """Write the snapshot ``obs``, completing the previous step; its index.
+
+        ``action_mask`` is the snapshot's mask, for a buffer that keeps masks.
+        """
+        index = self.buffer.add_observation(obs, action_mask)
         if self._pending is not None:
             start, slots, actions, rewards, dones, own_state = self._pending
             next_index = np.where(own_state, start, index)

@@ -15,7 +15,13 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from hierarchical_agents.adapter import slot_outcomes, slot_rewards
+from hierarchical_agents.adapter import (
+    checked_lane_action_mask,
+    lane_action_masks,
+    lane_decisions,
+    slot_outcomes,
+    slot_rewards,
+)
 from hierarchical_agents.base import CAVAlgorithm, cav_mask, shared_extractor_kwargs
 from hierarchical_agents.buffers import StepWriter, replay_buffer, train_on_batch
 from hierarchical_agents.extractors import MLPExtractor
@@ -86,8 +92,30 @@ class D3QN(CAVAlgorithm):
             self.device,
             p.n_steps,
             p.gamma,
+            self.n_actions if p.action_masking else 0,
         )
         self._writer = StepWriter(self.buffer)
+        self._joint_mask: np.ndarray | None = None  # with dqn.action_masking
+
+    def joint_mask(self, lane_mask: np.ndarray, deciding: np.ndarray) -> np.ndarray:
+        """The [M, 3K] bool mask of the joint actions allowed.
+
+        A joint action is allowed where its lane part is: by ``lane_mask``
+        [M, 3] on slots whose lane command the env reads (``deciding`` [M]),
+        "keep" only elsewhere (the env ignores the command there).
+        """
+        keep_only = np.zeros_like(lane_mask)
+        keep_only[:, 1] = True
+        lane = np.where(np.asarray(deciding, bool)[:, None], lane_mask, keep_only)
+        return np.repeat(lane, len(self.accelerations), axis=1)
+
+    def _read_joint_mask(self, info: Mapping[str, Any]) -> None:
+        """Keep the joint mask of the next observation (masking only)."""
+        if self.dqn_params.action_masking:
+            m = self.n_cavs
+            self._joint_mask = self.joint_mask(
+                lane_action_masks(info, m), lane_decisions(info, m)
+            )
 
     def joint_to_env(self, joint: np.ndarray) -> dict[str, np.ndarray]:
         """Split joint indices [M] into the env's lane and accel [m/s²] arrays."""
@@ -100,13 +128,25 @@ class D3QN(CAVAlgorithm):
         state: Any,
         deterministic: bool,
         lane_decision: np.ndarray | None,
+        action_masks: np.ndarray | None,
     ) -> tuple[dict[str, np.ndarray], Any]:
         epsilon = 0.0 if deterministic else self.epsilon(self.num_timesteps)
-        joint = self.agent.act(self.obs_tensor(obs, "L"), epsilon, self.rng)
+        mask = None
+        if self.dqn_params.action_masking:
+            if action_masks is None or lane_decision is None:
+                raise ValueError(
+                    "this model was trained with dqn.action_masking=True: pass "
+                    "predict(..., lane_decision=info['lane_decision'], "
+                    "action_masks=info['lane_action_mask'])"
+                )
+            lane_mask = checked_lane_action_mask(action_masks, self.n_cavs)
+            mask = self.joint_mask(lane_mask, lane_decision)
+        joint = self.agent.act(self.obs_tensor(obs, "L"), epsilon, self.rng, mask)
         return self.joint_to_env(joint), state
 
     def _start_episode(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
         self._writer.discard()
+        self._read_joint_mask(info)
 
     def _collect_step(
         self, obs: dict[str, np.ndarray]
@@ -114,19 +154,23 @@ class D3QN(CAVAlgorithm):
         assert self.env is not None
         present = cav_mask(obs)
         joint = self.agent.act(
-            self.obs_tensor(obs, "L"), self.epsilon(self.num_timesteps), self.rng
+            self.obs_tensor(obs, "L"),
+            self.epsilon(self.num_timesteps),
+            self.rng,
+            self._joint_mask,
         )
-        index = self._writer.observe(obs)
+        index = self._writer.observe(obs, self._joint_mask)
         next_obs, _, terminated, truncated, info = self.env.step(
             self.joint_to_env(joint)
         )
         r_l, r_f = slot_rewards(info, self.n_cavs)
         terminal, _ = slot_outcomes(info, present)
         self._writer.step(index, present, joint, r_l + r_f, terminal)
+        self._read_joint_mask(info)
         return next_obs, bool(terminated), bool(truncated), info
 
     def _end_episode(self, final_obs: dict[str, np.ndarray]) -> None:
-        self._writer.observe(final_obs)
+        self._writer.observe(final_obs, self._joint_mask)
         self._writer.discard()
 
     def _train(self) -> None:

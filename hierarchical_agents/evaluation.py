@@ -61,6 +61,7 @@ def evaluate(
                 state,
                 deterministic=deterministic,
                 lane_decision=info.get("lane_decision"),
+                action_masks=info.get("lane_action_mask"),
             )
             obs, _, terminated, truncated, info = env.step(action)
             r_l, r_f = slot_rewards(info, model.n_cavs)

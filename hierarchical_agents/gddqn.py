@@ -24,6 +24,7 @@ def double_dqn_target(
     next_q_online: Tensor,
     next_q_target: Tensor,
     gamma: float | Tensor,
+    next_mask: Tensor | None = None,
 ) -> Tensor:
     """TD target r + γ(1 − d)·Q_target(g', argmax_a Q_online(g', a)) (eq. "Lvalue").
 
@@ -33,10 +34,14 @@ def double_dqn_target(
         next_q_online: [B, A] online Q-values of the next observation.
         next_q_target: [B, A] target Q-values of the next observation.
         gamma: discount factor, or [B] discounts γ^k of n-step samples.
+        next_mask: [B, A] bool, the actions allowed in the next observation
+            (the argmax runs over them only); None: every action.
 
     Returns:
         [B] TD targets.
     """
+    if next_mask is not None:
+        next_q_online = next_q_online.masked_fill(~next_mask, -torch.inf)
     best = next_q_online.argmax(dim=-1, keepdim=True)
     next_q = next_q_target.gather(-1, best).squeeze(-1)
     return rewards + gamma * (1.0 - dones) * next_q
@@ -118,18 +123,37 @@ class GDDQN:
 
     @torch.inference_mode()
     def act(
-        self, obs: dict[str, Tensor], epsilon: float, rng: np.random.Generator
+        self,
+        obs: dict[str, Tensor],
+        epsilon: float,
+        rng: np.random.Generator,
+        action_mask: np.ndarray | None = None,
     ) -> np.ndarray:
         """ε-greedy action per CAV slot of a batch of one observation.
+
+        Args:
+            obs: the observation as tensors.
+            epsilon: probability of a uniformly random action per slot.
+            rng: the learner's generator.
+            action_mask: [M, A] bool, the actions allowed per slot (each row
+                allows at least one): the greedy and the random choice run
+                over those only; None: every action.
 
         Returns:
             [M] int64 action indices (each slot explores independently).
         """
-        greedy = self.q_values(obs).argmax(axis=-1)
+        q = self.q_values(obs)
+        if action_mask is not None:
+            q = np.where(action_mask, q, -np.inf)
+        greedy = q.argmax(axis=-1)
         if epsilon <= 0.0:
             return greedy
         explore = rng.random(greedy.shape[0]) < epsilon
-        random = rng.integers(0, self.n_actions, size=greedy.shape[0])
+        if action_mask is None:
+            random = rng.integers(0, self.n_actions, size=greedy.shape[0])
+        else:  # the largest of uniform draws over the allowed actions
+            draws = rng.random(action_mask.shape)
+            random = np.where(action_mask, draws, -1.0).argmax(axis=-1)
         return np.where(explore, random, greedy)
 
     @torch.inference_mode()
@@ -158,6 +182,7 @@ class GDDQN:
                 self.q_net(batch.next_observations, batch.slots),
                 self.q_net_target(batch.next_observations, batch.slots),
                 self.gamma if batch.discounts is None else batch.discounts,
+                batch.next_action_masks,
             )
         q = self.q_net(batch.observations, batch.slots)
         q = q.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)

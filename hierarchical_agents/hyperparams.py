@@ -19,7 +19,11 @@ _T = TypeVar("_T")
 TD_LOSSES = {"mse", "huber"}
 """Allowed ``DQNHyperparams.td_loss`` values."""
 
-FIELDS_ADDED_LATER: dict[str, Any] = {"n_steps": 1, "bootstrap_at_trip_end": False}
+FIELDS_ADDED_LATER: dict[str, Any] = {
+    "n_steps": 1,
+    "bootstrap_at_trip_end": False,
+    "action_masking": False,
+}
 """Hyperparameters added after benchmark folders began to record them, each
 with the value the code before it behaved as: a recorded group that lacks one
 was run at that value (``benchmark.cell`` matches it so)."""
@@ -84,6 +88,17 @@ class DQNHyperparams:
             r_t + γ r_{t+1} + … + γ^(n−1) r_{t+n−1} + γ^n max Q(g_{t+n}), cut
             short at an outcome or a time limit; not in the paper, whose
             targets are one-step (1, the default).
+        action_masking: choose and bootstrap among the lane commands the env
+            can run (``info["lane_action_mask"]``: none while a change is
+            under way, none off the road's lanes): the ε-greedy draw and the
+            greedy choice skip the others, and the double-DQN target
+            maximises over the next observation's allowed commands, so an
+            ignored command never trains its Q-value (invalid-action masking,
+            as sb3-contrib's ``MaskablePPO`` does for policy gradients). The
+            flat D3QN masks its joint actions by their lane part, "keep" only
+            on the steps where the env reads no lane command. Not in the
+            paper, whose network scores every command in every state (False,
+            the default).
     """
 
     learning_rate: float = 7.5e-4
@@ -104,6 +119,7 @@ class DQNHyperparams:
     priority_weight_initial: float = 0.4
     priority_after_exploration: bool = False
     n_steps: int = 1
+    action_masking: bool = False
 
     def draws_uniformly(self, step: int) -> bool:
         """Whether a prioritised buffer draws uniformly at ``step`` [ε steps]."""

@@ -27,6 +27,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from hierarchical_agents.adapter import (
     L_REWARD_PAYS_PREVIOUS_COMMAND,
     DecisionTracker,
+    checked_lane_action_mask,
+    lane_action_masks,
     lane_command_column,
     lane_decisions,
     slot_crashes,
@@ -137,6 +139,7 @@ class PAH(CAVAlgorithm):
             self.device,
             lp.n_steps,
             lp.gamma,
+            N_LANE_COMMANDS if lp.action_masking else 0,
         )
         self.follow_buffer = replay_buffer(
             fp.buffer_size, space, "F", False, fp.priority_exponent, self.device
@@ -144,6 +147,7 @@ class PAH(CAVAlgorithm):
         self._follow_writer = StepWriter(self.follow_buffer)
         self._lane_column = lane_command_column(space)
         self._deciding = np.zeros(self.n_cavs, dtype=bool)
+        self._lane_mask: np.ndarray | None = None  # with lane.action_masking
         self._open_lane: dict[int, _OpenLaneTransition] = {}
 
     # ---------------------------------------------------------------- acting
@@ -158,6 +162,7 @@ class PAH(CAVAlgorithm):
         deciding: np.ndarray,
         epsilon: float,
         sigma: float,
+        lane_mask: np.ndarray | None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
         """L first, then F on the observation carrying the new lane commands.
 
@@ -166,11 +171,15 @@ class PAH(CAVAlgorithm):
             deciding: [M] bool, slots whose lane command the env reads now.
             epsilon: ε of the lane commands.
             sigma: σ of the acceleration noise.
+            lane_mask: [M, 3] bool, the lane commands L may choose, or None
+                (every command).
 
         Returns:
             lane [M], F's observation, normalised accel [M].
         """
-        lane = self.lane_agent.act(self.obs_tensor(obs, "L"), epsilon, self.rng)
+        lane = self.lane_agent.act(
+            self.obs_tensor(obs, "L"), epsilon, self.rng, lane_mask
+        )
         obs_f = with_lane_command(obs, lane, deciding, self._lane_column)
         accel = self.follow_agent.act(self.obs_tensor(obs_f, "F"), sigma, self.rng)
         return lane, obs_f, accel
@@ -181,6 +190,7 @@ class PAH(CAVAlgorithm):
         state: Any,
         deterministic: bool,
         lane_decision: np.ndarray | None,
+        action_masks: np.ndarray | None,
     ) -> tuple[dict[str, np.ndarray], DecisionTracker]:
         tracker = state
         if tracker is None:
@@ -190,13 +200,22 @@ class PAH(CAVAlgorithm):
             deciding = np.asarray(lane_decision, dtype=bool) & cav_mask(obs)
         epsilon = 0.0 if deterministic else self.epsilon(self.lane_steps)
         sigma = 0.0 if deterministic else self.sigma(self.num_timesteps)
-        lane, _, accel = self._choose(obs, deciding, epsilon, sigma)
+        mask = None
+        if self.lane_params.action_masking:
+            if action_masks is None:
+                raise ValueError(
+                    "this model was trained with lane.action_masking=True: pass "
+                    "predict(..., action_masks=info['lane_action_mask'])"
+                )
+            mask = checked_lane_action_mask(action_masks, self.n_cavs)
+        lane, _, accel = self._choose(obs, deciding, epsilon, sigma, mask)
         tracker.update(deciding)
         return {"lane": lane, "accel": self.accel_from_normalised(accel)}, tracker
 
     # ------------------------------------------------------------ collecting
     def _start_episode(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
         self._deciding = lane_decisions(info, self.n_cavs) & cav_mask(obs)
+        self._read_lane_mask(info)
         self._open_lane.clear()
         self._follow_writer.discard()
 
@@ -211,6 +230,7 @@ class PAH(CAVAlgorithm):
             decided,
             self.epsilon(self.lane_steps),
             self.sigma(self.num_timesteps),
+            self._lane_mask,
         )
         f_index = self._follow_writer.observe(obs_f)
         action = {"lane": lane, "accel": self.accel_from_normalised(accel)}
@@ -225,7 +245,13 @@ class PAH(CAVAlgorithm):
         self._follow_writer.step(f_index, present, accel, r_f, follow_done, bootstrap)
         self._store_lane(obs, lane, decided, r_l, terminal, present)
         self._deciding = lane_decisions(info, self.n_cavs) & cav_mask(next_obs)
+        self._read_lane_mask(info)
         return next_obs, bool(terminated), bool(truncated), info
+
+    def _read_lane_mask(self, info: Mapping[str, Any]) -> None:
+        """Keep the mask returned with the next observation (masking only)."""
+        if self.lane_params.action_masking:
+            self._lane_mask = lane_action_masks(info, self.n_cavs)
 
     def _store_lane(
         self,
@@ -253,7 +279,9 @@ class PAH(CAVAlgorithm):
             terminal: [M] bool, slots whose outcome became final (not timeout).
             present: [M] bool, slots on the road before the step.
         """
-        index = self.lane_buffer.add_observation(obs) if decided.any() else None
+        index = None
+        if decided.any():
+            index = self.lane_buffer.add_observation(obs, self._lane_mask)
         pays_previous = L_REWARD_PAYS_PREVIOUS_COMMAND
         for slot in np.flatnonzero(present):
             open_t = self._open_lane.get(slot)
@@ -295,7 +323,7 @@ class PAH(CAVAlgorithm):
         self._follow_writer.observe(final_obs)
         self._follow_writer.discard()
         if self._open_lane:
-            index = self.lane_buffer.add_observation(final_obs)
+            index = self.lane_buffer.add_observation(final_obs, self._lane_mask)
             for slot, open_t in list(self._open_lane.items()):
                 self._close_lane(slot, open_t, index, done=False)
 

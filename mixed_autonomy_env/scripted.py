@@ -202,10 +202,12 @@ class ScriptedPolicy:
         state: Any = None,
         deterministic: bool = True,
         lane_decision: Any = None,
+        action_masks: Any = None,
     ) -> tuple[dict[str, np.ndarray], Any]:
         """The driver's action for the env's current state (SB3 signature).
 
-        The observation is not read: the driver sees the simulator.
+        The observation, ``lane_decision`` and ``action_masks`` are not read:
+        the driver sees the simulator.
         """
         return self.driver.env_action(self.env.unwrapped.simulator), state
 

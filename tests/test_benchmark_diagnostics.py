@@ -162,7 +162,14 @@ def test_replay__traces_the_lanes_of_a_rule_based_drivers_trips(plan, top_lane):
 class AlwaysLeft(ScriptedPolicy):
     """The rule-based driver's accelerations with "left" at every decision."""
 
-    def predict(self, observation, state=None, deterministic=True, lane_decision=None):
+    def predict(
+        self,
+        observation,
+        state=None,
+        deterministic=True,
+        lane_decision=None,
+        action_masks=None,
+    ):
         action, state = super().predict(observation, state)
         return {**action, "lane": np.zeros_like(action["lane"])}, state
 

@@ -157,7 +157,11 @@ def replay(
                         LaneDecision(float(sim.x[i]), int(sim.lane[i]), q[i])
                     )
             action, state = model.predict(
-                obs, state, deterministic=True, lane_decision=info["lane_decision"]
+                obs,
+                state,
+                deterministic=True,
+                lane_decision=info["lane_decision"],
+                action_masks=info["lane_action_mask"],
             )
             for trip in open_trips.values():
                 if trip.command_age is not None:

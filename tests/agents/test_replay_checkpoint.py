@@ -21,7 +21,8 @@ def _pah(follow_buffer_size: int = 4000) -> ha.PAH:
 def _assert_same(saved: GraphReplayBuffer, live: GraphReplayBuffer) -> None:
     assert type(saved) is type(live)
     assert (saved.pos, saved.full) == (live.pos, live.full)
-    for name in GraphReplayBuffer._ARRAYS:
+    assert saved._arrays == live._arrays
+    for name in live._arrays:
         np.testing.assert_array_equal(getattr(saved, name), getattr(live, name))
     if hasattr(live, "priorities"):
         np.testing.assert_array_equal(saved.priorities.tree, live.priorities.tree)
