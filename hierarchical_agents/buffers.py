@@ -574,28 +574,16 @@ def replay_buffer(
     """
     if alpha < 0:
         raise ValueError(f"alpha must be >= 0, got {alpha}")
+    args = (buffer_size, observation_space, dimension, discrete)
+    options: dict[str, Any] = {
+        "device": device,
+        "n_steps": n_steps,
+        "gamma": gamma,
+        "action_mask_width": action_mask_width,
+    }
     if alpha == 0:
-        return GraphReplayBuffer(
-            buffer_size,
-            observation_space,
-            dimension,
-            discrete,
-            device,
-            n_steps,
-            gamma,
-            action_mask_width,
-        )
-    return PrioritizedGraphReplayBuffer(
-        buffer_size,
-        observation_space,
-        dimension,
-        discrete,
-        alpha,
-        device=device,
-        n_steps=n_steps,
-        gamma=gamma,
-        action_mask_width=action_mask_width,
-    )
+        return GraphReplayBuffer(*args, **options)
+    return PrioritizedGraphReplayBuffer(*args, alpha, **options)
 
 
 def train_on_batch(
