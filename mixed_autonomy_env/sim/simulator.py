@@ -354,22 +354,20 @@ class RampSimulator:
         lane, x = s.lane[:m], s.x[:m]
         in_merge = (x >= cfg.merge_start) & (x < cfg.merge_end)
         in_diverge = (x >= cfg.diverge_start) & (x < cfg.diverge_end)
+        back_off_exit = in_diverge & (not cfg.deceleration_lane_locked)
         free = s.active[:m] & ~s.changing[:m]
         allowed = np.zeros((m, 3), dtype=bool)
-        for column, command in enumerate((LANE_LEFT, LANE_KEEP, LANE_RIGHT)):
-            if command == LANE_KEEP:
-                continue
+        allowed[:, 1] = True  # keep
+        for column, command in ((0, LANE_LEFT), (2, LANE_RIGHT)):
             target = lane - command  # left (-1) -> toward lane 2
             main_to_main = (
                 (lane >= SLOW_LANE) & (target >= SLOW_LANE) & (target <= FAST_LANE)
             )
             onto_exit = (lane == SLOW_LANE) & (target == AUX_LANE) & in_diverge
-            back_off_exit = in_diverge & (not cfg.deceleration_lane_locked)
             merge_in = (
                 (lane == AUX_LANE) & (target == SLOW_LANE) & (in_merge | back_off_exit)
             )
             allowed[:, column] = free & (main_to_main | onto_exit | merge_in)
-        allowed[:, 1] = True
         return allowed
 
     def _start_cav_lane_changes(
