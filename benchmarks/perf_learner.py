@@ -21,6 +21,12 @@ multiple of 200.
 
     python benchmarks/perf_learner.py [--repeats 30] [--threads 1]
     python benchmarks/perf_learner.py --end-to-end [--steps 2000] [--algos ...]
+    python benchmarks/perf_learner.py --end-to-end --rounds 3 --set KEY=VALUE
+
+With ``--set`` (learner settings as the benchmark's ``--set`` takes them,
+without an ``ALGO:`` prefix) each algorithm is also timed with those settings,
+in turns with its defaults for ``--rounds`` rounds, and the ratio of the two
+is printed: a setting's cost measured under one machine load.
 """
 
 from __future__ import annotations
@@ -47,10 +53,12 @@ from hierarchical_agents import (
 from hierarchical_agents.buffers import GraphReplayBuffer
 from hierarchical_agents.gddqn import GDDQN
 from hierarchical_agents.gdpg import GDPG
+from hierarchical_agents.overrides import merge, nested, parse_assignments
 from hierarchical_agents.registry import (
     ALGORITHMS,
     algorithm_env_config,
     make_algorithm,
+    resolved_overrides,
 )
 
 N, M, F_L, F_F, DELTA = 50, 5, 10, 7, 5
@@ -139,33 +147,73 @@ class Stopwatch:
         return timed
 
 
-def end_to_end(algorithms: list[str], steps: int, warmup: int) -> None:
-    """Time ``learn`` on the real env per algorithm; print ms per env step."""
-    print(f"learn on the real env: {warmup} warm-up steps, then {steps} timed")
+def timed_model(
+    name: str, warmup: int, overrides: dict[str, Any]
+) -> tuple[Any, list[Stopwatch]]:
+    """A model of ``name`` warmed up for ``warmup`` steps, its parts timed.
+
+    Returns:
+        The model and its act, env-step and update stopwatches.
+    """
+    env = make_env(algorithm_env_config(name))
+    model = make_algorithm(name, env, seed=0, **overrides)
+    model.learn(warmup, progress_bar=False)
+    act, env_step, update = Stopwatch(), Stopwatch(), Stopwatch()
+    # Instance attributes shadow the methods for this model only. Acting is
+    # the observation-to-tensor conversion and the learners' act().
+    model.obs_tensor = act.wrap(model.obs_tensor)
+    for learner in ("lane_agent", "follow_agent", "agent"):
+        if hasattr(model, learner):
+            agent = getattr(model, learner)
+            agent.act = act.wrap(agent.act)
+    model._train = update.wrap(model._train)
+    env.step = env_step.wrap(env.step)
+    return model, [act, env_step, update]
+
+
+def end_to_end(
+    algorithms: list[str],
+    steps: int,
+    warmup: int,
+    overrides: dict[str, Any],
+    rounds: int,
+) -> None:
+    """Time ``learn`` on the real env per algorithm; print ms per env step.
+
+    With ``overrides``, each algorithm is timed at its defaults and with them,
+    the two models taking turns for ``rounds`` rounds so that both see the
+    same machine load; the ratio is the median of the rounds' ratios.
+    """
+    variants = {"defaults": {}, **({"--set": overrides} if overrides else {})}
     print(
-        f"{'algorithm':<10} {'total':>7} {'act':>7} {'env':>7} {'update':>7}"
-        f" {'other':>7}   [ms per env step]"
+        f"learn on the real env: {warmup} warm-up steps, then {rounds} x {steps}"
+        " timed; medians over the rounds"
+    )
+    print(
+        f"{'algorithm':<10} {'variant':<9} {'total':>7} {'act':>7} {'env':>7}"
+        f" {'update':>7} {'other':>7}   [ms per env step]"
     )
     for name in algorithms:
-        env = make_env(algorithm_env_config(name))
-        model = make_algorithm(name, env, seed=0)
-        model.learn(warmup, progress_bar=False)
-        act, env_step, update = Stopwatch(), Stopwatch(), Stopwatch()
-        # Instance attributes shadow the methods for this model only. Acting is
-        # the observation-to-tensor conversion and the learners' act().
-        model.obs_tensor = act.wrap(model.obs_tensor)
-        for learner in ("lane_agent", "follow_agent", "agent"):
-            if hasattr(model, learner):
-                agent = getattr(model, learner)
-                agent.act = act.wrap(agent.act)
-        model._train = update.wrap(model._train)
-        env.step = env_step.wrap(env.step)
-        start = time.perf_counter()
-        model.learn(steps, progress_bar=False, reset_num_timesteps=False)
-        total = time.perf_counter() - start
-        parts = [act.seconds, env_step.seconds, update.seconds]
-        ms = [1e3 * x / steps for x in (total, *parts, total - sum(parts))]
-        print(f"{name:<10} " + " ".join(f"{x:>7.2f}" for x in ms))
+        models = {v: timed_model(name, warmup, o) for v, o in variants.items()}
+        rows: dict[str, list[list[float]]] = {v: [] for v in variants}
+        for _ in range(rounds):
+            for variant, (model, watches) in models.items():
+                for watch in watches:
+                    watch.seconds = 0.0
+                start = time.perf_counter()
+                model.learn(steps, progress_bar=False, reset_num_timesteps=False)
+                total = time.perf_counter() - start
+                parts = [watch.seconds for watch in watches]
+                rows[variant].append(
+                    [1e3 * x / steps for x in (total, *parts, total - sum(parts))]
+                )
+        for variant, per_round in rows.items():
+            ms = [statistics.median(column) for column in zip(*per_round, strict=True)]
+            print(f"{name:<10} {variant:<9} " + " ".join(f"{x:>7.2f}" for x in ms))
+        if overrides:
+            pairs = zip(rows["defaults"], rows["--set"], strict=True)
+            ratio = statistics.median(b[0] / a[0] for a, b in pairs)
+            print(f"{name:<10} total with --set / defaults: {ratio:.3f}")
 
 
 def main() -> None:
@@ -180,10 +228,40 @@ def main() -> None:
         "--warmup", type=int, default=6000, help="env steps before timing"
     )
     parser.add_argument("--algos", nargs="+", choices=list(ALGORITHMS))
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --end-to-end: also time each algorithm with this learner "
+        "setting (e.g. lane.action_masking=True), in turns with its defaults",
+    )
+    parser.add_argument(
+        "--rounds", type=int, default=1, help="with --end-to-end: timed rounds"
+    )
     args = parser.parse_args()
+    if args.set and not args.end_to_end:
+        parser.error("--set needs --end-to-end")
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, got {args.rounds}")
     torch.set_num_threads(args.threads)
     if args.end_to_end:
-        end_to_end(args.algos or list(ALGORITHMS), args.steps, args.warmup)
+        overrides: dict[str, Any] = {}
+        for _, path, value in parse_assignments(args.set, "--set"):
+            overrides = merge(overrides, nested(path, value))
+        algorithms = args.algos or list(ALGORITHMS)
+        for name in algorithms:
+            try:
+                resolved_overrides(name, overrides)
+            except ValueError as error:
+                parser.error(str(error))
+        end_to_end(
+            algorithms,
+            args.steps,
+            args.warmup,
+            overrides,
+            args.rounds,
+        )
         return
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
