@@ -53,7 +53,7 @@ from hierarchical_agents import (
 from hierarchical_agents.buffers import GraphReplayBuffer
 from hierarchical_agents.gddqn import GDDQN
 from hierarchical_agents.gdpg import GDPG
-from hierarchical_agents.overrides import merge, nested, parse_assignments
+from hierarchical_agents.overrides import unprefixed_overrides
 from hierarchical_agents.registry import (
     ALGORITHMS,
     algorithm_env_config,
@@ -246,9 +246,7 @@ def main() -> None:
         parser.error(f"--rounds must be at least 1, got {args.rounds}")
     torch.set_num_threads(args.threads)
     if args.end_to_end:
-        overrides: dict[str, Any] = {}
-        for _, path, value in parse_assignments(args.set, "--set"):
-            overrides = merge(overrides, nested(path, value))
+        overrides = unprefixed_overrides(args.set, "--set")
         algorithms = args.algos or list(ALGORITHMS)
         for name in algorithms:
             try:

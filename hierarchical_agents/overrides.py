@@ -64,9 +64,14 @@ def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def env_overrides(items: Sequence[str]) -> dict[str, Any]:
-    """``--env KEY=VALUE`` items (no prefix) as one nested config dict."""
+def unprefixed_overrides(items: Sequence[str], what: str) -> dict[str, Any]:
+    """``KEY=VALUE`` items of option ``what`` (no prefix) as one nested dict."""
     config: dict[str, Any] = {}
-    for _, path, value in parse_assignments(items, "--env"):
+    for _, path, value in parse_assignments(items, what):
         config = merge(config, nested(path, value))
     return config
+
+
+def env_overrides(items: Sequence[str]) -> dict[str, Any]:
+    """``--env KEY=VALUE`` items (no prefix) as one nested config dict."""
+    return unprefixed_overrides(items, "--env")
