@@ -50,6 +50,10 @@ TRUNCATED_OUTCOMES = frozenset({"timeout"})
 #: Final outcome that is a collision (the F learner's own failure).
 CRASHED_OUTCOMES = frozenset({"crashed"})
 
+#: Lane action index of "keep": what the env runs in place of a lane command it
+#: cannot (docs/environment.md), and the one command every lane mask allows.
+LANE_KEEP_INDEX = 1
+
 #: The env's a_L feature value for lane index 0, 1, 2 (0 → −1 left,
 #: 1 → 0 keep, 2 → +1 right). Used to feed a fresh lane decision into F's nodes.
 LANE_COMMAND_FEATURE = np.array([-1.0, 0.0, 1.0], dtype=np.float32)
@@ -209,7 +213,7 @@ def checked_lane_action_mask(mask: Any, m: int) -> np.ndarray:
         ValueError: on another shape or a row that forbids "keep".
     """
     mask = np.asarray(mask, dtype=bool)
-    if mask.shape != (m, 3) or not mask[:, 1].all():
+    if mask.shape != (m, 3) or not mask[:, LANE_KEEP_INDEX].all():
         raise ValueError(
             f"a lane action mask is [{m}, 3] bool with keep (column 1) allowed "
             f"everywhere; got {mask.tolist()}"

@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from hierarchical_agents.adapter import (
+    LANE_KEEP_INDEX,
     checked_lane_action_mask,
     lane_action_masks,
     lane_decisions,
@@ -96,6 +97,13 @@ class D3QN(CAVAlgorithm):
         )
         self._writer = StepWriter(self.buffer)
         self._joint_mask: np.ndarray | None = None  # with dqn.action_masking
+        # masked_exploration="all": a masked draw keeps the lane, not the accel
+        k = len(self.accelerations)
+        self._substitutes = (
+            LANE_KEEP_INDEX * k + np.arange(self.n_actions) % k
+            if p.masked_exploration == "all"
+            else None
+        )
 
     def joint_mask(self, lane_mask: np.ndarray, deciding: np.ndarray) -> np.ndarray:
         """The [M, 3K] bool mask of the joint actions allowed.
@@ -141,7 +149,9 @@ class D3QN(CAVAlgorithm):
                 )
             lane_mask = checked_lane_action_mask(action_masks, self.n_cavs)
             mask = self.joint_mask(lane_mask, lane_decision)
-        joint = self.agent.act(self.obs_tensor(obs, "L"), epsilon, self.rng, mask)
+        joint = self.agent.act(
+            self.obs_tensor(obs, "L"), epsilon, self.rng, mask, self._substitutes
+        )
         return self.joint_to_env(joint), state
 
     def _start_episode(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
@@ -158,6 +168,7 @@ class D3QN(CAVAlgorithm):
             self.epsilon(self.num_timesteps),
             self.rng,
             self._joint_mask,
+            self._substitutes,
         )
         index = self._writer.observe(obs, self._joint_mask)
         next_obs, _, terminated, truncated, info = self.env.step(

@@ -128,20 +128,32 @@ class GDDQN:
         epsilon: float,
         rng: np.random.Generator,
         action_mask: np.ndarray | None = None,
+        substitutes: np.ndarray | None = None,
     ) -> np.ndarray:
         """ε-greedy action per CAV slot of a batch of one observation.
 
         Args:
             obs: the observation as tensors.
-            epsilon: probability of a uniformly random action per slot.
+            epsilon: probability of a random action per slot.
             rng: the learner's generator.
             action_mask: [M, A] bool, the actions allowed per slot (each row
-                allows at least one): the greedy and the random choice run
-                over those only; None: every action.
+                allows at least one): the greedy choice runs over those only;
+                None: every action.
+            substitutes: [A] int, per action the allowed one the env runs in
+                its place (with ``action_mask``). Given, the random action is
+                drawn uniformly over all A and a disallowed draw becomes its
+                substitute, so exploration visits the commands the env runs
+                as often as without a mask; None: it is drawn uniformly over
+                the allowed actions.
 
         Returns:
             [M] int64 action indices (each slot explores independently).
+
+        Raises:
+            ValueError: on ``substitutes`` without ``action_mask``.
         """
+        if substitutes is not None and action_mask is None:
+            raise ValueError("substitutes replace masked actions: pass action_mask")
         q = self.q_values(obs)
         if action_mask is not None:
             q = np.where(action_mask, q, -np.inf)
@@ -149,8 +161,11 @@ class GDDQN:
         if epsilon <= 0.0:
             return greedy
         explore = rng.random(greedy.shape[0]) < epsilon
-        if action_mask is None:
+        if action_mask is None or substitutes is not None:
             random = rng.integers(0, self.n_actions, size=greedy.shape[0])
+            if substitutes is not None:
+                allowed = np.take_along_axis(action_mask, random[:, None], -1)[:, 0]
+                random = np.where(allowed, random, substitutes[random])
         else:  # the largest of uniform draws over the allowed actions
             draws = rng.random(action_mask.shape)
             random = np.where(action_mask, draws, -1.0).argmax(axis=-1)

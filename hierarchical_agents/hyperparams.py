@@ -19,10 +19,14 @@ _T = TypeVar("_T")
 TD_LOSSES = {"mse", "huber"}
 """Allowed ``DQNHyperparams.td_loss`` values."""
 
+MASKED_EXPLORATIONS = {"allowed", "all"}
+"""Allowed ``DQNHyperparams.masked_exploration`` values."""
+
 FIELDS_ADDED_LATER: dict[str, Any] = {
     "n_steps": 1,
     "bootstrap_at_trip_end": False,
     "action_masking": False,
+    "masked_exploration": "allowed",
 }
 """Hyperparameters added after benchmark folders began to record them, each
 with the value the code before it behaved as: a recorded group that lacks one
@@ -99,6 +103,14 @@ class DQNHyperparams:
             on the steps where the env reads no lane command. Not in the
             paper, whose network scores every command in every state (False,
             the default).
+        masked_exploration: with ``action_masking``, what the ε draw runs
+            over: ``"allowed"`` (default), uniformly over the allowed
+            commands, as ``MaskablePPO`` samples; ``"all"``, uniformly over
+            every command, a disallowed draw becoming "keep" (the command the
+            env runs in its place; D3QN keeps the draw's acceleration), so
+            the commands run while exploring are those of the unmasked agent.
+            With two allowed commands, "allowed" draws the change in half the
+            explored decisions, "all" in a third (docs/agents.md).
     """
 
     learning_rate: float = 7.5e-4
@@ -120,6 +132,7 @@ class DQNHyperparams:
     priority_after_exploration: bool = False
     n_steps: int = 1
     action_masking: bool = False
+    masked_exploration: str = "allowed"
 
     def draws_uniformly(self, step: int) -> bool:
         """Whether a prioritised buffer draws uniformly at ``step`` [ε steps]."""
@@ -133,6 +146,16 @@ class DQNHyperparams:
         if self.td_loss not in TD_LOSSES:
             raise ValueError(
                 f"DQNHyperparams.td_loss={self.td_loss!r}: allowed {sorted(TD_LOSSES)}"
+            )
+        if self.masked_exploration not in MASKED_EXPLORATIONS:
+            raise ValueError(
+                f"DQNHyperparams.masked_exploration={self.masked_exploration!r}: "
+                f"allowed {sorted(MASKED_EXPLORATIONS)}"
+            )
+        if self.masked_exploration != "allowed" and not self.action_masking:
+            raise ValueError(
+                f"DQNHyperparams.masked_exploration={self.masked_exploration!r} "
+                "needs action_masking=True (without a mask every command is allowed)"
             )
 
 

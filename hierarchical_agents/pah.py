@@ -26,6 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from hierarchical_agents.adapter import (
     L_REWARD_PAYS_PREVIOUS_COMMAND,
+    LANE_KEEP_INDEX,
     DecisionTracker,
     checked_lane_action_mask,
     lane_action_masks,
@@ -148,6 +149,11 @@ class PAH(CAVAlgorithm):
         self._lane_column = lane_command_column(space)
         self._deciding = np.zeros(self.n_cavs, dtype=bool)
         self._lane_mask: np.ndarray | None = None  # with lane.action_masking
+        self._lane_substitutes = (  # masked_exploration="all": a masked draw keeps
+            np.full(N_LANE_COMMANDS, LANE_KEEP_INDEX)
+            if lp.masked_exploration == "all"
+            else None
+        )
         self._open_lane: dict[int, _OpenLaneTransition] = {}
 
     # ---------------------------------------------------------------- acting
@@ -177,8 +183,9 @@ class PAH(CAVAlgorithm):
         Returns:
             lane [M], F's observation, normalised accel [M].
         """
+        substitutes = None if lane_mask is None else self._lane_substitutes
         lane = self.lane_agent.act(
-            self.obs_tensor(obs, "L"), epsilon, self.rng, lane_mask
+            self.obs_tensor(obs, "L"), epsilon, self.rng, lane_mask, substitutes
         )
         obs_f = with_lane_command(obs, lane, deciding, self._lane_column)
         accel = self.follow_agent.act(self.obs_tensor(obs_f, "F"), sigma, self.rng)

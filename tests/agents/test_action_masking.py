@@ -59,6 +59,33 @@ def test_gddqn_act__never_chooses_a_masked_action() -> None:
     assert 0.4 < np.mean(draws[:, 0] == 2) < 0.6  # uniform over the allowed
 
 
+def test_gddqn_act__with_substitutes_draws_over_all_and_runs_the_substitute() -> None:
+    """``masked_exploration="all"``: a masked draw becomes "keep" (index 1)."""
+    env = FakeRampEnv(n_cavs=3)
+    agent = GDDQN(
+        env.observation_space,
+        3,
+        MLPExtractor,
+        {**SMALL_NETS, "dimension": "L"},
+        [16],
+        1e-3,
+        0.9,
+        0.01,
+    )
+    agent.q_values = lambda obs: np.zeros((env.m, 3), np.float32)  # type: ignore[method-assign]
+    mask = np.ones((env.m, 3), dtype=bool)
+    mask[0] = (False, True, True)
+    mask[1] = (False, True, False)
+    keep = np.ones(3, dtype=np.int64)
+    rng = np.random.default_rng(0)
+    draws = np.stack([agent.act({}, 1.0, rng, mask, keep) for _ in range(900)])
+    assert set(draws[:, 0]) == {1, 2} and set(draws[:, 1]) == {1}
+    assert set(draws[:, 2]) == {0, 1, 2}
+    assert 0.28 < np.mean(draws[:, 0] == 2) < 0.39  # a third, as unmasked
+    with pytest.raises(ValueError, match="action_mask"):
+        agent.act({}, 1.0, rng, None, keep)
+
+
 def test_buffer__keeps_each_snapshots_mask_and_returns_the_next_ones() -> None:
     env = FakeRampEnv()
     obs, _ = env.reset(seed=0)
@@ -106,10 +133,14 @@ class _IgnoredCommands(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def _algorithm(name: str, masking: bool) -> tuple[ha.CAVAlgorithm, _IgnoredCommands]:
+def _algorithm(
+    name: str, masking: bool, exploration: str = "allowed"
+) -> tuple[ha.CAVAlgorithm, _IgnoredCommands]:
     config = {**ha.algorithm_env_config(name), **SHORT_TRAFFIC}
     env = _IgnoredCommands(gym.make("MixedAutonomyRamp-v0", config=config))
     lane = {**FAST_LANE, "exploration_initial": 0.5, "action_masking": masking}
+    if masking:
+        lane["masked_exploration"] = exploration
     kwargs: dict[str, Any] = {"features_extractor_kwargs": dict(SMALL_NETS)}
     if name == "D3QN":
         kwargs["dqn"] = lane
@@ -120,15 +151,25 @@ def _algorithm(name: str, masking: bool) -> tuple[ha.CAVAlgorithm, _IgnoredComma
 
 @pytest.mark.parametrize("name", ["PAH-MLGAT", "D3QN"])
 def test_action_masking__no_read_command_is_ignored(name: str) -> None:
-    """With masking the learner only commands what the road allows; without
-    it, ε-greedy commands often cannot run (e.g. right of lane 0)."""
+    """With masking the learner only commands what the road allows, whichever
+    way it explores; without it, ε-greedy commands often cannot run (e.g.
+    right of lane 0)."""
     counts = {}
-    for masking in (False, True):
-        model, env = _algorithm(name, masking)
+    for masking, exploration in ((False, ""), (True, "allowed"), (True, "all")):
+        model, env = _algorithm(name, masking, exploration)
         model.learn(total_timesteps=300)
-        counts[masking] = (env.read, env.ignored)
-    assert counts[False][0] > 30 and counts[False][1] > 5
-    assert counts[True][0] > 30 and counts[True][1] == 0
+        counts[exploration] = (env.read, env.ignored)
+    assert counts[""][0] > 30 and counts[""][1] > 5
+    for exploration in ("allowed", "all"):
+        assert counts[exploration][0] > 30 and counts[exploration][1] == 0
+
+
+def test_d3qn__masked_exploration_all_keeps_the_drawn_acceleration() -> None:
+    model, _ = _algorithm("D3QN", True, "all")
+    k = len(model.accelerations)
+    joint = np.arange(model.n_actions)
+    lane, accel = np.divmod(model._substitutes[joint], k)
+    assert (lane == 1).all() and (accel == joint % k).all()
 
 
 @pytest.mark.parametrize("name", ["PAH-MLGAT", "D3QN"])
