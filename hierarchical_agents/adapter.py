@@ -30,6 +30,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hierarchical_agents.hyperparams import MASK_SCOPES
+
 ENV_ID = "MixedAutonomyRamp-v0"
 DIMENSIONS = ("L", "F")
 NODE_MASK = "node_mask"
@@ -189,11 +191,14 @@ def lane_decisions(info: Mapping[str, Any], m: int) -> np.ndarray:
     return np.asarray(info.get(INFO_LANE_DECISION, np.zeros(m)), dtype=bool)
 
 
-def lane_action_masks(info: Mapping[str, Any], m: int) -> np.ndarray:
-    """Return [M, 3] bool: the lane commands the road lets each slot run next.
+def lane_action_masks(
+    info: Mapping[str, Any], m: int, scope: str = "road"
+) -> np.ndarray:
+    """Return [M, 3] bool: the lane commands each slot may be given next.
 
     ``info`` is the one returned with the observation the next action is
-    chosen on; it must hold ``"lane_action_mask"``.
+    chosen on; it must hold ``"lane_action_mask"``, the commands the road
+    lets each slot run, which ``scope`` narrows (``checked_lane_action_mask``).
 
     Raises:
         ValueError: if the info has no mask of shape [M, 3].
@@ -203,14 +208,24 @@ def lane_action_masks(info: Mapping[str, Any], m: int) -> np.ndarray:
             f"info has no {INFO_LANE_ACTION_MASK!r}: action masking needs the "
             "env's lane action mask"
         )
-    return checked_lane_action_mask(info[INFO_LANE_ACTION_MASK], m)
+    return checked_lane_action_mask(info[INFO_LANE_ACTION_MASK], m, scope)
 
 
-def checked_lane_action_mask(mask: Any, m: int) -> np.ndarray:
-    """``mask`` as [M, 3] bool with "keep" allowed in every row.
+def checked_lane_action_mask(mask: Any, m: int, scope: str = "road") -> np.ndarray:
+    """``mask`` as [M, 3] bool with "keep" allowed in every row, scoped.
+
+    Args:
+        mask: the env's ``lane_action_mask``.
+        m: CAV slots.
+        scope: ``"road"``, the mask as it is; ``"keep_only"``, only its rows
+            that allow nothing but "keep" (a lane change under way, the
+            acceleration lane before the merge zone, a CAV off the road),
+            every command allowed in the others
+            (``DQNHyperparams.mask_scope``).
 
     Raises:
-        ValueError: on another shape or a row that forbids "keep".
+        ValueError: on another shape, a row that forbids "keep" or an
+            unknown scope.
     """
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != (m, 3) or not mask[:, LANE_KEEP_INDEX].all():
@@ -218,6 +233,10 @@ def checked_lane_action_mask(mask: Any, m: int) -> np.ndarray:
             f"a lane action mask is [{m}, 3] bool with keep (column 1) allowed "
             f"everywhere; got {mask.tolist()}"
         )
+    if scope not in MASK_SCOPES:
+        raise ValueError(f"mask scope {scope!r}: allowed {sorted(MASK_SCOPES)}")
+    if scope == "keep_only":
+        return np.where(mask.sum(axis=1, keepdims=True) > 1, True, mask)
     return mask
 
 

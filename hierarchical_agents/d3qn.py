@@ -122,7 +122,8 @@ class D3QN(CAVAlgorithm):
         if self.dqn_params.action_masking:
             m = self.n_cavs
             self._joint_mask = self.joint_mask(
-                lane_action_masks(info, m), lane_decisions(info, m)
+                lane_action_masks(info, m, self.dqn_params.mask_scope),
+                lane_decisions(info, m),
             )
 
     def joint_to_env(self, joint: np.ndarray) -> dict[str, np.ndarray]:
@@ -147,7 +148,9 @@ class D3QN(CAVAlgorithm):
                     "predict(..., lane_decision=info['lane_decision'], "
                     "action_masks=info['lane_action_mask'])"
                 )
-            lane_mask = checked_lane_action_mask(action_masks, self.n_cavs)
+            lane_mask = checked_lane_action_mask(
+                action_masks, self.n_cavs, self.dqn_params.mask_scope
+            )
             mask = self.joint_mask(lane_mask, lane_decision)
         joint = self.agent.act(
             self.obs_tensor(obs, "L"), epsilon, self.rng, mask, self._substitutes

@@ -22,11 +22,15 @@ TD_LOSSES = {"mse", "huber"}
 MASKED_EXPLORATIONS = {"allowed", "all"}
 """Allowed ``DQNHyperparams.masked_exploration`` values."""
 
+MASK_SCOPES = {"road", "keep_only"}
+"""Allowed ``DQNHyperparams.mask_scope`` values."""
+
 FIELDS_ADDED_LATER: dict[str, Any] = {
     "n_steps": 1,
     "bootstrap_at_trip_end": False,
     "action_masking": False,
     "masked_exploration": "allowed",
+    "mask_scope": "road",
 }
 """Hyperparameters added after benchmark folders began to record them, each
 with the value the code before it behaved as: a recorded group that lacks one
@@ -111,6 +115,14 @@ class DQNHyperparams:
             the commands run while exploring are those of the unmasked agent.
             With two allowed commands, "allowed" draws the change in half the
             explored decisions, "all" in a third (docs/agents.md).
+        mask_scope: with ``action_masking``, which of the env's masks apply:
+            ``"road"`` (default), every command the road does not let run;
+            ``"keep_only"``, only the decisions where the road lets nothing
+            but "keep" run (a lane change under way, the acceleration lane
+            before the merge zone), every command allowed in the others, so
+            that a command ignored there (e.g. "right" on lane 0 before the
+            diverge zone) trains toward the value of keeping the lane, as
+            without masking.
     """
 
     learning_rate: float = 7.5e-4
@@ -133,6 +145,7 @@ class DQNHyperparams:
     n_steps: int = 1
     action_masking: bool = False
     masked_exploration: str = "allowed"
+    mask_scope: str = "road"
 
     def draws_uniformly(self, step: int) -> bool:
         """Whether a prioritised buffer draws uniformly at ``step`` [ε steps]."""
@@ -147,16 +160,20 @@ class DQNHyperparams:
             raise ValueError(
                 f"DQNHyperparams.td_loss={self.td_loss!r}: allowed {sorted(TD_LOSSES)}"
             )
-        if self.masked_exploration not in MASKED_EXPLORATIONS:
-            raise ValueError(
-                f"DQNHyperparams.masked_exploration={self.masked_exploration!r}: "
-                f"allowed {sorted(MASKED_EXPLORATIONS)}"
-            )
-        if self.masked_exploration != "allowed" and not self.action_masking:
-            raise ValueError(
-                f"DQNHyperparams.masked_exploration={self.masked_exploration!r} "
-                "needs action_masking=True (without a mask every command is allowed)"
-            )
+        for name, allowed, default in (
+            ("masked_exploration", MASKED_EXPLORATIONS, "allowed"),
+            ("mask_scope", MASK_SCOPES, "road"),
+        ):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(
+                    f"DQNHyperparams.{name}={value!r}: allowed {sorted(allowed)}"
+                )
+            if value != default and not self.action_masking:
+                raise ValueError(
+                    f"DQNHyperparams.{name}={value!r} needs action_masking=True "
+                    "(without a mask every command is allowed)"
+                )
 
 
 @dataclass(frozen=True)

@@ -214,7 +214,9 @@ class PAH(CAVAlgorithm):
                     "this model was trained with lane.action_masking=True: pass "
                     "predict(..., action_masks=info['lane_action_mask'])"
                 )
-            mask = checked_lane_action_mask(action_masks, self.n_cavs)
+            mask = checked_lane_action_mask(
+                action_masks, self.n_cavs, self.lane_params.mask_scope
+            )
         lane, _, accel = self._choose(obs, deciding, epsilon, sigma, mask)
         tracker.update(deciding)
         return {"lane": lane, "accel": self.accel_from_normalised(accel)}, tracker
@@ -258,7 +260,9 @@ class PAH(CAVAlgorithm):
     def _read_lane_mask(self, info: Mapping[str, Any]) -> None:
         """Keep the mask returned with the next observation (masking only)."""
         if self.lane_params.action_masking:
-            self._lane_mask = lane_action_masks(info, self.n_cavs)
+            self._lane_mask = lane_action_masks(
+                info, self.n_cavs, self.lane_params.mask_scope
+            )
 
     def _store_lane(
         self,

@@ -14,6 +14,7 @@ from fake_ramp_env import FakeRampEnv
 
 import hierarchical_agents as ha
 from hierarchical_agents import GDDQN, MLPExtractor
+from hierarchical_agents.adapter import checked_lane_action_mask
 from hierarchical_agents.benchmark.replay_checkpoint import ReplayCheckpoint
 from hierarchical_agents.buffers import replay_buffer
 from hierarchical_agents.gddqn import double_dqn_target
@@ -86,6 +87,17 @@ def test_gddqn_act__with_substitutes_draws_over_all_and_runs_the_substitute() ->
         agent.act({}, 1.0, rng, None, keep)
 
 
+def test_mask_scope_keep_only__keeps_only_the_rows_that_allow_keep_alone() -> None:
+    road = np.array(
+        [[True, True, False], [False, True, False], [True, True, True]], dtype=bool
+    )
+    np.testing.assert_array_equal(checked_lane_action_mask(road, 3, "road"), road)
+    scoped = checked_lane_action_mask(road, 3, "keep_only")
+    np.testing.assert_array_equal(scoped, [[1, 1, 1], [0, 1, 0], [1, 1, 1]])
+    with pytest.raises(ValueError, match="mask scope 'lane'"):
+        checked_lane_action_mask(road, 3, "lane")
+
+
 def test_buffer__keeps_each_snapshots_mask_and_returns_the_next_ones() -> None:
     env = FakeRampEnv()
     obs, _ = env.reset(seed=0)
@@ -134,13 +146,13 @@ class _IgnoredCommands(gym.Wrapper):
 
 
 def _algorithm(
-    name: str, masking: bool, exploration: str = "allowed"
+    name: str, masking: bool, exploration: str = "allowed", scope: str = "road"
 ) -> tuple[ha.CAVAlgorithm, _IgnoredCommands]:
     config = {**ha.algorithm_env_config(name), **SHORT_TRAFFIC}
     env = _IgnoredCommands(gym.make("MixedAutonomyRamp-v0", config=config))
     lane = {**FAST_LANE, "exploration_initial": 0.5, "action_masking": masking}
     if masking:
-        lane["masked_exploration"] = exploration
+        lane.update(masked_exploration=exploration, mask_scope=scope)
     kwargs: dict[str, Any] = {"features_extractor_kwargs": dict(SMALL_NETS)}
     if name == "D3QN":
         kwargs["dqn"] = lane
@@ -204,3 +216,16 @@ def test_action_masking__masks_survive_replay_checkpoints(tmp_path) -> None:
     assert not live.action_mask[: live.pos].all()  # some commands were masked
     for name in ("action_mask", "actions", "next_index"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(live, name))
+
+
+@pytest.mark.parametrize("name", ["PAH-MLGAT", "D3QN"])
+def test_mask_scope_keep_only__reaches_the_stored_masks(name: str) -> None:
+    """Stored rows allow either every command or "keep" alone, and both kinds
+    occur in default traffic (changes under way, the acceleration lane)."""
+    model, _ = _algorithm(name, True, scope="keep_only")
+    model.learn(total_timesteps=300)
+    buffer = model.lane_buffer if name == "PAH-MLGAT" else model.buffer
+    rows = buffer.action_mask[: buffer.pos].reshape(-1, buffer.action_mask_width)
+    allowed = rows.sum(axis=1)
+    k = buffer.action_mask_width // 3  # D3QN: K accelerations per lane command
+    assert set(allowed) == {k, 3 * k}

@@ -49,6 +49,8 @@ def test_hyperparams__a_field_type_without_a_check_is_a_clear_error() -> None:
         ({"td_loss": "l1"}, "td_loss='l1': allowed"),
         ({"masked_exploration": "any"}, "masked_exploration='any': allowed"),
         ({"masked_exploration": "all"}, "needs action_masking=True"),
+        ({"mask_scope": "lanes"}, "mask_scope='lanes': allowed"),
+        ({"mask_scope": "keep_only"}, "needs action_masking=True"),
     ],
 )
 def test_dqn_hyperparams__refuse_a_value_outside_its_choices(values, message) -> None:
