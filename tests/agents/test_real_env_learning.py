@@ -131,7 +131,7 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
         follow={"learning_starts": 10**6, "noise_initial": 1e-6, "noise_final": 1e-6},
     )
     sim = env.simulator
-    model.lane_agent.act = lambda obs, eps, rng, mask: np.array([scripted_lane(sim)])
+    model.lane_agent.act = lambda *_: np.array([scripted_lane(sim)])
     rewards, outcomes = [], []
     step = env.step
 
@@ -226,9 +226,7 @@ def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
         lane=FROZEN,
         follow=TINY_FOLLOW,
     )
-    model.lane_agent.act = lambda obs, eps, rng, mask: np.array(
-        [scripted_lane(env.simulator, 180.0)]
-    )
+    model.lane_agent.act = lambda *_: np.array([scripted_lane(env.simulator, 180.0)])
     eval_env = tiny_env(name, TINY_EXIT)
     before, _ = follow_return(model, eval_env)
     model.learn(4000, progress_bar=False)
