@@ -34,7 +34,7 @@ def test_double_dqn_target__maximises_over_the_allowed_actions_only() -> None:
     torch.testing.assert_close(y, torch.tensor([16.0, 5.5]))
 
 
-def test_gddqn_act__never_chooses_a_masked_action() -> None:
+def _small_lane_agent() -> tuple[FakeRampEnv, GDDQN]:
     env = FakeRampEnv(n_cavs=3)
     agent = GDDQN(
         env.observation_space,
@@ -46,6 +46,11 @@ def test_gddqn_act__never_chooses_a_masked_action() -> None:
         0.9,
         0.01,
     )
+    return env, agent
+
+
+def test_gddqn_act__never_chooses_a_masked_action() -> None:
+    env, agent = _small_lane_agent()
     q = np.array([[3.0, 2.0, 1.0]] * env.m, dtype=np.float32)
     agent.q_values = lambda obs: q  # type: ignore[method-assign]
     mask = np.ones((env.m, 3), dtype=bool)
@@ -62,17 +67,7 @@ def test_gddqn_act__never_chooses_a_masked_action() -> None:
 
 def test_gddqn_act__with_substitutes_draws_over_all_and_runs_the_substitute() -> None:
     """``masked_exploration="all"``: a masked draw becomes "keep" (index 1)."""
-    env = FakeRampEnv(n_cavs=3)
-    agent = GDDQN(
-        env.observation_space,
-        3,
-        MLPExtractor,
-        {**SMALL_NETS, "dimension": "L"},
-        [16],
-        1e-3,
-        0.9,
-        0.01,
-    )
+    env, agent = _small_lane_agent()
     agent.q_values = lambda obs: np.zeros((env.m, 3), np.float32)  # type: ignore[method-assign]
     mask = np.ones((env.m, 3), dtype=bool)
     mask[0] = (False, True, True)
