@@ -113,7 +113,7 @@ class D3QN(CAVAlgorithm):
         "keep" only elsewhere (the env ignores the command there).
         """
         keep_only = np.zeros_like(lane_mask)
-        keep_only[:, 1] = True
+        keep_only[:, LANE_KEEP_INDEX] = True
         lane = np.where(np.asarray(deciding, bool)[:, None], lane_mask, keep_only)
         return np.repeat(lane, len(self.accelerations), axis=1)
 
