@@ -15,7 +15,10 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
    happened in the step of a lane decision, by command;
 2. where stopped CAVs first came to rest;
 3. for a hierarchical learner, L's mean Q-values per lane and position bin
-   between ``--x-from`` and ``--x-to``::
+   between ``--x-from`` and ``--x-to``, how often each command is the greedy
+   one, how often the greedy command is one the road ignores there (the env
+   runs "keep"), and how often a lane mask would turn that decision into a
+   change (the best allowed command is not "keep")::
 
     python benchmarks/inspect_cell.py results/quick/cells/PAH-MLGAT/seed_3 \\
         --episodes 4 --x-from 400 --x-to 900
@@ -102,15 +105,17 @@ def print_q_values(
     q_heads = " | ".join(f"Q {c}" for c in LANE_COMMANDS)
     shares = " / ".join(LANE_COMMANDS)
     print(
-        f"\n| lane | x [m] | n | {q_heads} | right − keep | greedy {shares} |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- |"
+        f"\n| lane | x [m] | n | {q_heads} | right − keep | greedy {shares} "
+        "| greedy ignored | masked: a change |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     for r in rows:
         q = " | ".join(f"{r[f'q_{c}']:.2f}" for c in LANE_COMMANDS)
         share = " / ".join(f"{r[f'share_{c}']:.2f}" for c in LANE_COMMANDS)
         print(
             f"| {r['lane']} | {r['x_from']:.0f}–{r['x_to']:.0f} | {r['n']} | {q} "
-            f"| {r['right_minus_keep']:+.2f} | {share} |"
+            f"| {r['right_minus_keep']:+.2f} | {share} | {r['share_ignored']:.2f} "
+            f"| {r['share_masked_change']:.2f} |"
         )
 
 

@@ -111,7 +111,7 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
     model, env, seed = load_cell(cell.folder)
     record = replay(model, env, seed, 1)
     obs, info = env.reset(seed=seed)
-    expected, state, done = [], None, False
+    expected, expected_allowed, state, done = [], [], None, False
     # nodes_L = [v, y, l, κ_1..κ_6, I, ...]: (front, rear) toward the lane of
     # left (κ_2, κ_5), keep (κ_1, κ_4), right (κ_3, κ_6).
     columns = {0: [4, 7], 1: [3, 6], 2: [5, 8]}
@@ -121,6 +121,7 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
         if deciding.any():
             q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
             expected.extend(q[deciding])
+            expected_allowed.extend(info["lane_action_mask"][deciding])
         action, state = model.predict(
             obs, state, deterministic=True, lane_decision=info["lane_decision"]
         )
@@ -131,8 +132,12 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     assert len(record.decisions) == len(expected) > 0
-    for decision, q in zip(record.decisions, expected, strict=True):
+    for decision, q, allowed in zip(
+        record.decisions, expected, expected_allowed, strict=True
+    ):
         np.testing.assert_array_equal(decision.q_values, q)
+        np.testing.assert_array_equal(decision.allowed, allowed)
+    assert any(not d.allowed.all() for d in record.decisions)
     assert {t.uid: t.command_kappa for t in record.trips} == last_kappa
 
 
@@ -223,11 +228,16 @@ def test_load_cell__refuses_the_rule_based_cell_and_an_unfinished_one(tmp_path):
 
 
 def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
+    every, no_left, no_right = (
+        np.array(a, dtype=bool) for a in ([1, 1, 1], [0, 1, 1], [1, 1, 0])
+    )
     decisions = [
-        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0])),
-        LaneDecision(449.0, 2, np.array([1.0, 1.0, 4.0])),
-        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0])),
-        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0])),
+        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0]), no_left),
+        # greedy "right" is ignored; among the allowed, "left" beats "keep"
+        LaneDecision(449.0, 2, np.array([3.0, -1.0, 4.0]), no_right),
+        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every),
+        # greedy "left" is ignored; among the allowed, "keep" beats "right"
+        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left),
     ]
     rows = q_values_by_position(decisions, bin_width=50.0)
     assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
@@ -237,9 +247,12 @@ def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
     ]
     lane2 = rows[1]
     assert lane2["x_to"] == 450.0
-    assert (lane2["q_left"], lane2["q_keep"], lane2["q_right"]) == (1.0, 2.0, 3.0)
-    assert lane2["right_minus_keep"] == pytest.approx(1.0)  # (-1 + 3) / 2
+    assert (lane2["q_left"], lane2["q_keep"], lane2["q_right"]) == (2.0, 1.0, 3.0)
+    assert lane2["right_minus_keep"] == pytest.approx(2.0)  # (-1 + 5) / 2
     assert (lane2["share_keep"], lane2["share_right"]) == (0.5, 0.5)
+    assert (lane2["share_ignored"], lane2["share_masked_change"]) == (0.5, 0.5)
     assert rows[0]["share_left"] == 1.0
+    assert (rows[0]["share_ignored"], rows[0]["share_masked_change"]) == (1.0, 0.0)
+    assert rows[2]["share_ignored"] == rows[2]["share_masked_change"] == 0.0
     with pytest.raises(ValueError, match="bin_width"):
         q_values_by_position(decisions, bin_width=0.0)

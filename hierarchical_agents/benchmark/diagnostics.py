@@ -104,11 +104,14 @@ class LaneDecision:
         x: The CAV's position [m].
         lane: Its lane.
         q_values: [3] Q-values of left, keep, right.
+        allowed: [3] bool, the commands the road lets run there
+            (``info["lane_action_mask"]``); the env runs "keep" for the others.
     """
 
     x: float
     lane: int
     q_values: np.ndarray
+    allowed: np.ndarray
 
 
 @dataclass
@@ -152,9 +155,12 @@ def replay(
                 _observe(open_trips, k, sim, i)
             if isinstance(model, PAH) and deciding.any():
                 q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
+                allowed = np.asarray(info["lane_action_mask"], dtype=bool)
                 for i in np.flatnonzero(deciding):
                     record.decisions.append(
-                        LaneDecision(float(sim.x[i]), int(sim.lane[i]), q[i])
+                        LaneDecision(
+                            float(sim.x[i]), int(sim.lane[i]), q[i], allowed[i]
+                        )
                     )
             action, state = model.predict(
                 obs,
@@ -208,32 +214,44 @@ def q_values_by_position(
     Returns:
         One row per lane and bin with decisions, sorted: ``lane``, ``x_from``
         and ``x_to`` [m], ``n``, the mean Q of each command (``q_left``,
-        ``q_keep``, ``q_right``), ``right_minus_keep`` (mean difference) and
-        ``share_<command>``, how often each command was the greedy one.
+        ``q_keep``, ``q_right``), ``right_minus_keep`` (mean difference),
+        ``share_<command>``, how often each command was the greedy one,
+        ``share_ignored``, how often the greedy command was one the road does
+        not let run (the env runs "keep" instead), and
+        ``share_masked_change``, how often it was ignored and the best allowed
+        command is a change: where this model with a lane mask would change
+        lanes instead of keeping.
     """
     if bin_width <= 0:
         raise ValueError(f"bin_width must be > 0 [m], got {bin_width}")
-    groups: dict[tuple[int, int], list[np.ndarray]] = {}
+    groups: dict[tuple[int, int], list[LaneDecision]] = {}
     for d in decisions:
-        groups.setdefault((d.lane, int(d.x // bin_width)), []).append(d.q_values)
+        groups.setdefault((d.lane, int(d.x // bin_width)), []).append(d)
     rows = []
-    for (lane, b), values in sorted(groups.items()):
-        q = np.stack(values)
-        greedy = np.bincount(q.argmax(axis=1), minlength=len(LANE_COMMANDS))
+    for (lane, b), group in sorted(groups.items()):
+        q = np.stack([d.q_values for d in group])
+        allowed = np.stack([d.allowed for d in group])
+        choice = q.argmax(axis=1)
+        greedy = np.bincount(choice, minlength=len(LANE_COMMANDS))
+        ignored = ~allowed[np.arange(len(group)), choice]
+        masked_choice = np.where(allowed, q, -np.inf).argmax(axis=1)
+        masked_change = ignored & (masked_choice != LANE_COMMANDS.index("keep"))
         rows.append(
             {
                 "lane": lane,
                 "x_from": b * bin_width,
                 "x_to": (b + 1) * bin_width,
-                "n": len(values),
+                "n": len(group),
                 **{
                     f"q_{c}": float(q[:, j].mean()) for j, c in enumerate(LANE_COMMANDS)
                 },
                 "right_minus_keep": float((q[:, 2] - q[:, 1]).mean()),
                 **{
-                    f"share_{c}": float(greedy[j] / len(values))
+                    f"share_{c}": float(greedy[j] / len(group))
                     for j, c in enumerate(LANE_COMMANDS)
                 },
+                "share_ignored": float(ignored.mean()),
+                "share_masked_change": float(masked_change.mean()),
             }
         )
     return rows
