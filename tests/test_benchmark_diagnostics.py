@@ -26,6 +26,7 @@ from hierarchical_agents.benchmark.diagnostics import (
     replay_cell,
 )
 from hierarchical_agents.evaluation import TEST_SEED_BASE
+from hierarchical_agents.registry import algorithm_env_config, make_algorithm
 from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.scripted import ScriptedPolicy, drive_episode
 
@@ -111,7 +112,7 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
     model, env, seed = load_cell(cell.folder)
     record = replay(model, env, seed, 1)
     obs, info = env.reset(seed=seed)
-    expected, expected_allowed, state, done = [], [], None, False
+    expected, expected_allowed, commands, state, done = [], [], [], None, False
     # nodes_L = [v, y, l, κ_1..κ_6, I, ...]: (front, rear) toward the lane of
     # left (κ_2, κ_5), keep (κ_1, κ_4), right (κ_3, κ_6).
     columns = {0: [4, 7], 1: [3, 6], 2: [5, 8]}
@@ -125,6 +126,7 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
         action, state = model.predict(
             obs, state, deterministic=True, lane_decision=info["lane_decision"]
         )
+        commands.extend(action["lane"][deciding].tolist())
         for i in np.flatnonzero(deciding):
             uid = int(env.simulator.state.uid[i])
             pair = obs["nodes_L"][i, columns[action["lane"][i]]]
@@ -138,7 +140,48 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
         np.testing.assert_array_equal(decision.q_values, q)
         np.testing.assert_array_equal(decision.allowed, allowed)
     assert any(not d.allowed.all() for d in record.decisions)
+    assert [d.command for d in record.decisions] == commands
+    assert all(d.follow_accel_shift == 0.0 for d in record.decisions if d.command == 1)
     assert {t.uid: t.command_kappa for t in record.trips} == last_kappa
+
+
+def test_replay__measures_how_far_each_command_moves_fs_acceleration():
+    env = MixedAutonomyRampEnv(config={**SHORT, **algorithm_env_config("PAH-MLGAT")})
+    model = make_algorithm("PAH-MLGAT", env, seed=1)  # gives "right" (untrained)
+    record = replay(model, env, TEST_SEED_BASE, 1)
+    # F's acceleration with a_L set by hand (−1 left, 0 keep, +1 right in
+    # the last column of nodes_F), against what the replay recorded
+    obs, info = env.reset(seed=TEST_SEED_BASE)
+    expected, state, done = [], None, False
+    while not done:
+        deciding = info["lane_decision"] & (obs["cav_mask"] == 1)
+        action, state = model.predict(
+            obs, state, deterministic=True, lane_decision=info["lane_decision"]
+        )
+        for i in np.flatnonzero(deciding):
+            accel = []
+            for feature in (action["lane"][i] - 1.0, 0.0):
+                nodes = obs["nodes_F"].copy()
+                cavs = nodes[: model.n_cavs]  # the CAV slots' rows (a view)
+                cavs[deciding, -1] = action["lane"][deciding] - 1.0
+                cavs[i, -1] = feature
+                u = model.follow_agent.act(
+                    model.obs_tensor({**obs, "nodes_F": nodes}, "F"), 0.0, model.rng
+                )
+                accel.append(model.accel_from_normalised(u)[i])
+            expected.append((int(action["lane"][i]), accel[0] - accel[1]))
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    got = [(d.command, d.follow_accel_shift) for d in record.decisions]
+    assert [c for c, _ in got] == [c for c, _ in expected]
+    np.testing.assert_allclose([a for _, a in got], [a for _, a in expected])
+    assert all(a == 0.0 for c, a in got if c == 1)
+    assert any(a != 0.0 for c, a in got if c != 1)
+    # PAH-GAT's basic graph gives F no a_L: no command steers it
+    basic = MixedAutonomyRampEnv(config={**SHORT, **algorithm_env_config("PAH-GAT")})
+    record = replay(make_algorithm("PAH-GAT", basic, seed=1), basic, TEST_SEED_BASE, 1)
+    assert record.decisions
+    assert all(np.isnan(d.follow_accel_shift) for d in record.decisions)
 
 
 @pytest.mark.parametrize(("plan", "top_lane"), [("slow_lane", 0), ("fast_lane", 2)])
@@ -231,13 +274,13 @@ def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
     every, no_left, no_right = (
         np.array(a, dtype=bool) for a in ([1, 1, 1], [0, 1, 1], [1, 1, 0])
     )
-    decisions = [
-        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0]), no_left),
+    decisions = [  # (x, lane, Q, allowed, command given, F's shift [m/s²])
+        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0]), no_left, 1, 0.0),
         # greedy "right" is ignored; among the allowed, "left" beats "keep"
-        LaneDecision(449.0, 2, np.array([3.0, -1.0, 4.0]), no_right),
-        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every),
+        LaneDecision(449.0, 2, np.array([3.0, -1.0, 4.0]), no_right, 2, -1.5),
+        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every, 1, 0.0),
         # greedy "left" is ignored; among the allowed, "keep" beats "right"
-        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left),
+        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left, 0, np.nan),
     ]
     rows = q_values_by_position(decisions, bin_width=50.0)
     assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
@@ -254,5 +297,8 @@ def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
     assert rows[0]["share_left"] == 1.0
     assert (rows[0]["share_ignored"], rows[0]["share_masked_change"]) == (1.0, 0.0)
     assert rows[2]["share_ignored"] == rows[2]["share_masked_change"] == 0.0
+    assert lane2["accel_shift_ignored"] == 1.5  # |−1.5|, the one ignored command
+    assert np.isnan(rows[0]["accel_shift_ignored"])  # F reads no a_L
+    assert np.isnan(rows[2]["accel_shift_ignored"])  # no ignored command
     with pytest.raises(ValueError, match="bin_width"):
         q_values_by_position(decisions, bin_width=0.0)

@@ -31,7 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from hierarchical_agents.adapter import LIVE_OUTCOMES
+from hierarchical_agents.adapter import (
+    LANE_KEEP_INDEX,
+    LIVE_OUTCOMES,
+    lane_command_column,
+    with_lane_command,
+)
 from hierarchical_agents.base import CAVAlgorithm
 from hierarchical_agents.benchmark.cell import SETTINGS_FILE, first_test_seed
 from hierarchical_agents.benchmark.profiles import RULE_BASED
@@ -106,12 +111,19 @@ class LaneDecision:
         q_values: [3] Q-values of left, keep, right.
         allowed: [3] bool, the commands the road lets run there
             (``info["lane_action_mask"]``); the env runs "keep" for the others.
+        command: The command the model gave (0 left, 1 keep, 2 right).
+        follow_accel_shift: F's greedy acceleration [m/s²] with that command
+            in its a_L feature minus with "keep" there (0 for "keep"; NaN
+            where F reads no a_L): how much the command steers F, whether or
+            not the road runs it.
     """
 
     x: float
     lane: int
     q_values: np.ndarray
     allowed: np.ndarray
+    command: int
+    follow_accel_shift: float
 
 
 @dataclass
@@ -153,15 +165,6 @@ def replay(
             deciding = np.asarray(info["lane_decision"], dtype=bool) & sim.active[:m]
             for i in np.flatnonzero(sim.active[:m]):
                 _observe(open_trips, k, sim, i)
-            if isinstance(model, PAH) and deciding.any():
-                q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
-                allowed = np.asarray(info["lane_action_mask"], dtype=bool)
-                for i in np.flatnonzero(deciding):
-                    record.decisions.append(
-                        LaneDecision(
-                            float(sim.x[i]), int(sim.lane[i]), q[i], allowed[i]
-                        )
-                    )
             action, state = model.predict(
                 obs,
                 state,
@@ -169,6 +172,10 @@ def replay(
                 lane_decision=info["lane_decision"],
                 action_masks=info["lane_action_mask"],
             )
+            if isinstance(model, PAH) and deciding.any():
+                _record_decisions(
+                    record, model, sim, obs, info, action["lane"], deciding
+                )
             for trip in open_trips.values():
                 if trip.command_age is not None:
                     trip.command_age += dt
@@ -186,6 +193,63 @@ def replay(
                     record.trips.append(open_trips.pop(i))
         record.trips.extend(open_trips.values())
     return record
+
+
+def _record_decisions(
+    record: Replay,
+    model: PAH,
+    sim: Any,
+    obs: dict[str, np.ndarray],
+    info: dict[str, Any],
+    command: np.ndarray,
+    deciding: np.ndarray,
+) -> None:
+    """Add one step's lane decisions: Q-values, mask, command and F's shift."""
+    q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
+    allowed = np.asarray(info["lane_action_mask"], dtype=bool)
+    shift = _follow_accel_shifts(model, obs, command, deciding)
+    for i in np.flatnonzero(deciding):
+        record.decisions.append(
+            LaneDecision(
+                float(sim.x[i]),
+                int(sim.lane[i]),
+                q[i],
+                allowed[i],
+                int(command[i]),
+                float(shift[i]),
+            )
+        )
+
+
+def _follow_accel_shifts(
+    model: PAH, obs: dict[str, np.ndarray], command: np.ndarray, deciding: np.ndarray
+) -> np.ndarray:
+    """F's greedy acceleration [m/s²] with a slot's command in a_L minus with "keep".
+
+    Only that slot's a_L changes; the other slots keep their commands.
+
+    Returns:
+        [M] float, NaN for slots not deciding and where F reads no a_L.
+    """
+    shifts = np.full(model.n_cavs, np.nan)
+    column = lane_command_column(model.observation_space)
+    if column is None:
+        return shifts
+
+    def accel(lane: np.ndarray) -> np.ndarray:
+        obs_f = with_lane_command(obs, lane, deciding, column)
+        u = model.follow_agent.act(model.obs_tensor(obs_f, "F"), 0.0, model.rng)
+        return model.accel_from_normalised(u)
+
+    given = accel(command)
+    for i in np.flatnonzero(deciding):
+        if command[i] == LANE_KEEP_INDEX:
+            shifts[i] = 0.0
+            continue
+        keep = np.array(command, copy=True)
+        keep[i] = LANE_KEEP_INDEX
+        shifts[i] = given[i] - accel(keep)[i]
+    return shifts
 
 
 def _observe(open_trips: dict[int, Trip], episode: int, sim: Any, i: int) -> None:
@@ -220,7 +284,10 @@ def q_values_by_position(
         not let run (the env runs "keep" instead), and
         ``share_masked_change``, how often it was ignored and the best allowed
         command is a change: where this model with a lane mask would change
-        lanes instead of keeping.
+        lanes instead of keeping, and ``accel_shift_ignored``, the mean
+        |``follow_accel_shift``| [m/s²] over the decisions whose given command
+        the road ignored (NaN if none, or F reads no a_L): how far such a
+        command, a "keep" on the road, moves F's acceleration.
     """
     if bin_width <= 0:
         raise ValueError(f"bin_width must be > 0 [m], got {bin_width}")
@@ -235,7 +302,11 @@ def q_values_by_position(
         greedy = np.bincount(choice, minlength=len(LANE_COMMANDS))
         ignored = ~allowed[np.arange(len(group)), choice]
         masked_choice = np.where(allowed, q, -np.inf).argmax(axis=1)
-        masked_change = ignored & (masked_choice != LANE_COMMANDS.index("keep"))
+        masked_change = ignored & (masked_choice != LANE_KEEP_INDEX)
+        given = np.array([d.command for d in group])
+        shift = np.array([d.follow_accel_shift for d in group])
+        given_ignored = ~allowed[np.arange(len(group)), given]
+        shifts_ignored = np.abs(shift[given_ignored & ~np.isnan(shift)])
         rows.append(
             {
                 "lane": lane,
@@ -252,6 +323,9 @@ def q_values_by_position(
                 },
                 "share_ignored": float(ignored.mean()),
                 "share_masked_change": float(masked_change.mean()),
+                "accel_shift_ignored": (
+                    float(shifts_ignored.mean()) if shifts_ignored.size else np.nan
+                ),
             }
         )
     return rows
