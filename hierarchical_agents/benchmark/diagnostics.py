@@ -16,9 +16,11 @@ env and tested model) and records what the shares leave out:
   rear reads as a change in front of a vehicle that could not brake, one long
   after the command as a rear-end;
 - with a hierarchical learner, the L network's Q-values (left, keep, right) at
-  every lane decision, with the CAV's position and lane:
-  :func:`q_values_by_position` averages them over position bins, which shows
-  where L starts to prefer moving toward the off-ramp.
+  every lane decision, with the CAV's position and lane, the commands the road
+  lets run there and how far the command given moves F's acceleration through
+  its a_L feature: :func:`q_values_by_position` averages them over position
+  bins, which shows where L starts to prefer moving toward the off-ramp, and
+  how much of its "keep" it gives as a command the road ignores.
 
 ``benchmarks/inspect_cell.py`` prints them as tables.
 """
@@ -281,10 +283,10 @@ def q_values_by_position(
         ``q_keep``, ``q_right``), ``right_minus_keep`` (mean difference),
         ``share_<command>``, how often each command was the greedy one,
         ``share_ignored``, how often the greedy command was one the road does
-        not let run (the env runs "keep" instead), and
+        not let run (the env runs "keep" instead),
         ``share_masked_change``, how often it was ignored and the best allowed
-        command is a change: where this model with a lane mask would change
-        lanes instead of keeping, and ``accel_shift_ignored``, the mean
+        command is a change (where this model with a lane mask would change
+        lanes instead of keeping), and ``accel_shift_ignored``, the mean
         |``follow_accel_shift``| [m/s²] over the decisions whose given command
         the road ignored (NaN if none, or F reads no a_L): how far such a
         command, a "keep" on the road, moves F's acceleration.
