@@ -270,7 +270,7 @@ def test_load_cell__refuses_the_rule_based_cell_and_an_unfinished_one(tmp_path):
         load_cell(unfinished.folder)
 
 
-def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
+def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin():
     every, no_left, no_right = (
         np.array(a, dtype=bool) for a in ([1, 1, 1], [0, 1, 1], [1, 1, 0])
     )
@@ -281,13 +281,18 @@ def test_q_values_by_position__means_and_greedy_shares_per_lane_and_bin():
         LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every, 1, 0.0),
         # greedy "left" is ignored; among the allowed, "keep" beats "right"
         LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left, 0, np.nan),
+        # a masked model: it gives the best allowed command, "keep", not "right"
+        LaneDecision(310.0, 0, np.array([0.0, 1.0, 5.0]), no_right, 1, 0.0),
     ]
     rows = q_values_by_position(decisions, bin_width=50.0)
+    masked = rows.pop(0)
     assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
         (1, 400.0, 1),
         (2, 400.0, 2),
         (2, 450.0, 1),
     ]
+    assert (masked["lane"], masked["q_right"], masked["share_keep"]) == (0, 5.0, 1.0)
+    assert masked["share_right"] == masked["share_ignored"] == 0.0
     lane2 = rows[1]
     assert lane2["x_to"] == 450.0
     assert (lane2["q_left"], lane2["q_keep"], lane2["q_right"]) == (2.0, 1.0, 3.0)

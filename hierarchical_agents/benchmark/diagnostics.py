@@ -281,15 +281,18 @@ def q_values_by_position(
         One row per lane and bin with decisions, sorted: ``lane``, ``x_from``
         and ``x_to`` [m], ``n``, the mean Q of each command (``q_left``,
         ``q_keep``, ``q_right``), ``right_minus_keep`` (mean difference),
-        ``share_<command>``, how often each command was the greedy one,
-        ``share_ignored``, how often the greedy command was one the road does
-        not let run (the env runs "keep" instead),
-        ``share_masked_change``, how often it was ignored and the best allowed
-        command is a change (where this model with a lane mask would change
-        lanes instead of keeping), and ``accel_shift_ignored``, the mean
-        |``follow_accel_shift``| [m/s²] over the decisions whose given command
-        the road ignored (NaN if none, or F reads no a_L): how far such a
-        command, a "keep" on the road, moves F's acceleration.
+        ``share_<command>``, how often each command was the one the model
+        gave (its greedy command; for a model trained with a lane mask the
+        best allowed one, so that a masked command's Q, which no target
+        trains, is shown but never chosen), ``share_ignored``, how often the
+        given command was one the road does not let run (the env runs "keep"
+        instead; 0 for a masked model), ``share_masked_change``, how often it
+        was ignored and the best allowed command is a change (where this
+        model with a lane mask would change lanes instead of keeping), and
+        ``accel_shift_ignored``, the mean |``follow_accel_shift``| [m/s²] over
+        the decisions whose given command the road ignored (NaN if none, or F
+        reads no a_L): how far such a command, a "keep" on the road, moves F's
+        acceleration.
     """
     if bin_width <= 0:
         raise ValueError(f"bin_width must be > 0 [m], got {bin_width}")
@@ -300,15 +303,13 @@ def q_values_by_position(
     for (lane, b), group in sorted(groups.items()):
         q = np.stack([d.q_values for d in group])
         allowed = np.stack([d.allowed for d in group])
-        choice = q.argmax(axis=1)
-        greedy = np.bincount(choice, minlength=len(LANE_COMMANDS))
-        ignored = ~allowed[np.arange(len(group)), choice]
+        given = np.array([d.command for d in group])
+        greedy = np.bincount(given, minlength=len(LANE_COMMANDS))
+        ignored = ~allowed[np.arange(len(group)), given]
         masked_choice = np.where(allowed, q, -np.inf).argmax(axis=1)
         masked_change = ignored & (masked_choice != LANE_KEEP_INDEX)
-        given = np.array([d.command for d in group])
         shift = np.array([d.follow_accel_shift for d in group])
-        given_ignored = ~allowed[np.arange(len(group)), given]
-        shifts_ignored = np.abs(shift[given_ignored & ~np.isnan(shift)])
+        shifts_ignored = np.abs(shift[ignored & ~np.isnan(shift)])
         rows.append(
             {
                 "lane": lane,
