@@ -1,0 +1,34 @@
+r"""Compare two benchmark runs cell by cell: the same seeds under two settings.
+
+Pairs every (algorithm, seed) cell that both output folders finished, prints
+what the cells' recorded settings (and CPUs) differ in, and per algorithm each
+seed's exit / crash / missed-exit / timeout shares in both runs, the paired
+difference of the exit share with a 95 % Student's t interval over the seeds,
+and the same pooled over every paired cell::
+
+    python benchmarks/compare_runs.py results/quick results/quick_masked
+    python benchmarks/compare_runs.py results/quick results/quick_masked \\
+        --algos PAH-MLGAT PAH-GAT
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from hierarchical_agents.benchmark.compare import compare_runs, read_run, to_markdown
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("base", help="output folder of the run without the setting")
+    parser.add_argument("variant", help="output folder of the run with it")
+    parser.add_argument(
+        "--algos", nargs="+", help="algorithms to compare (default: all in both)"
+    )
+    args = parser.parse_args()
+    rows = compare_runs(read_run(args.base), read_run(args.variant), args.algos)
+    print(to_markdown(rows, args.base, args.variant), end="")
+
+
+if __name__ == "__main__":
+    main()
