@@ -161,3 +161,19 @@ def test_compare_runs_script__prints_the_comparison(runs):
     )
     assert done.stdout.startswith(f"base: {base}\nvariant: {variant}\n")
     assert "| PAH-MLGAT |" in done.stdout and "PAH-GAT |" not in done.stdout
+
+
+def test_compare_runs__lists_the_rows_in_table_ivs_order(tmp_path):
+    base, variant = tmp_path / "base", tmp_path / "variant"
+    for run in (base, variant):
+        for algorithm in ("Rule-based", "PAH-MLGAT", "PAH-GAT", "PAH-GCN"):
+            write_cell(run, algorithm, 0, [1.0])
+    rows = compare_runs(read_run(base), read_run(variant))
+    assert [r["algorithm"] for r in rows] == [
+        "PAH-GCN",
+        "PAH-GAT",
+        "PAH-MLGAT",
+        "Rule-based",
+    ]
+    asked = compare_runs(read_run(base), read_run(variant), ["PAH-MLGAT", "PAH-GCN"])
+    assert [r["algorithm"] for r in asked] == ["PAH-MLGAT", "PAH-GCN"]

@@ -27,6 +27,7 @@ from hierarchical_agents.benchmark.outcomes import (
     seed_means,
     with_not_entered,
 )
+from hierarchical_agents.benchmark.profiles import ALL_ROWS
 from hierarchical_agents.benchmark.storage import read_json
 from hierarchical_agents.hyperparams import FIELDS_ADDED_LATER
 from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
@@ -126,7 +127,7 @@ def compare_runs(
         base: The run without the setting (e.g. the defaults).
         variant: The run with it.
         algorithms: Rows to compare, in this order (default: the base run's
-            algorithms that the variant has, in the base's order).
+            algorithms that the variant has, in Table IV's order).
 
     Returns:
         Rows with ``algorithm``, ``seeds`` (both runs finished), ``base`` and
@@ -142,7 +143,10 @@ def compare_runs(
     Raises:
         ValueError: for a requested algorithm that either run lacks.
     """
-    names = list(algorithms) if algorithms else [a for a in base.outcomes]
+    order = {name: k for k, name in enumerate(ALL_ROWS)}  # Table IV's, then others
+    names = list(
+        algorithms or sorted(base.outcomes, key=lambda a: (order.get(a, len(order)), a))
+    )
     rows = []
     for algorithm in names:
         missing = [r.folder for r in (base, variant) if algorithm not in r.outcomes]
