@@ -18,8 +18,9 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
    between ``--x-from`` and ``--x-to``, how often each command is the greedy
    one, how often the greedy command is one the road ignores there (the env
    runs "keep"), how often a lane mask would turn that decision into a
-   change (the best allowed command is not "keep"), and how far an ignored
-   command moves F's acceleration through its a_L feature::
+   change (the best allowed command is not "keep"), how often the model
+   takes a change among the decisions where the road allows it, and how far
+   an ignored command moves F's acceleration through its a_L feature::
 
     python benchmarks/inspect_cell.py results/quick/cells/PAH-MLGAT/seed_3 \\
         --episodes 4 --x-from 400 --x-to 900
@@ -108,8 +109,9 @@ def print_q_values(
     shares = " / ".join(LANE_COMMANDS)
     print(
         f"\n| lane | x [m] | n | {q_heads} | right − keep | greedy {shares} "
-        "| greedy ignored | masked: a change | F's |Δa| on ignored [m/s²] |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| greedy ignored | masked: a change | left / right taken where allowed "
+        "| F's |Δa| on ignored [m/s²] |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     for r in rows:
         q = " | ".join(f"{r[f'q_{c}']:.2f}" for c in LANE_COMMANDS)
@@ -117,7 +119,9 @@ def print_q_values(
         print(
             f"| {r['lane']} | {r['x_from']:.0f}–{r['x_to']:.0f} | {r['n']} | {q} "
             f"| {r['right_minus_keep']:+.2f} | {share} | {r['share_ignored']:.2f} "
-            f"| {r['share_masked_change']:.2f} | {_number(r['accel_shift_ignored'])} |"
+            f"| {r['share_masked_change']:.2f} "
+            f"| {_number(r['taken_left'])} / {_number(r['taken_right'])} "
+            f"| {_number(r['accel_shift_ignored'])} |"
         )
 
 

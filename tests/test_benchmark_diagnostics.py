@@ -283,9 +283,14 @@ def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin()
         LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left, 0, np.nan),
         # a masked model: it gives the best allowed command, "keep", not "right"
         LaneDecision(310.0, 0, np.array([0.0, 1.0, 5.0]), no_right, 1, 0.0),
+        # both changes allowed: one "right", one "left"
+        LaneDecision(320.0, 1, np.array([0.0, 1.0, 2.0]), every, 2, 0.5),
+        LaneDecision(330.0, 1, np.array([3.0, 1.0, 0.0]), every, 0, 0.5),
     ]
     rows = q_values_by_position(decisions, bin_width=50.0)
-    masked = rows.pop(0)
+    masked, both = rows.pop(0), rows.pop(0)
+    assert (both["lane"], both["taken_left"], both["taken_right"]) == (1, 0.5, 0.5)
+    assert masked["taken_left"] == 0.0 and np.isnan(masked["taken_right"])
     assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
         (1, 400.0, 1),
         (2, 400.0, 2),
@@ -302,6 +307,9 @@ def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin()
     assert rows[0]["share_left"] == 1.0
     assert (rows[0]["share_ignored"], rows[0]["share_masked_change"]) == (1.0, 0.0)
     assert rows[2]["share_ignored"] == rows[2]["share_masked_change"] == 0.0
+    # "left" is allowed at 449 m only (given "right"), "right" at 410 m (given "keep")
+    assert (lane2["taken_left"], lane2["taken_right"]) == (0.0, 0.0)
+    assert np.isnan(rows[0]["taken_left"]) and rows[0]["taken_right"] == 0.0
     assert lane2["accel_shift_ignored"] == 1.5  # |−1.5|, the one ignored command
     assert np.isnan(rows[0]["accel_shift_ignored"])  # F reads no a_L
     assert np.isnan(rows[2]["accel_shift_ignored"])  # no ignored command

@@ -288,8 +288,12 @@ def q_values_by_position(
         given command was one the road does not let run (the env runs "keep"
         instead; 0 for a masked model), ``share_masked_change``, how often it
         was ignored and the best allowed command is a change (where this
-        model with a lane mask would change lanes instead of keeping), and
-        ``accel_shift_ignored``, the mean |``follow_accel_shift``| [m/s²] over
+        model with a lane mask would change lanes instead of keeping),
+        ``taken_left`` and ``taken_right``, how often the model gave that
+        change among the decisions where the road allows it (NaN where it
+        never does): whether it takes a change its route needs where it can,
+        read apart from the decisions where the change is masked or ignored,
+        and ``accel_shift_ignored``, the mean |``follow_accel_shift``| [m/s²] over
         the decisions whose given command the road ignored (NaN if none, or F
         reads no a_L): how far such a command, a "keep" on the road, moves F's
         acceleration.
@@ -310,6 +314,13 @@ def q_values_by_position(
         masked_change = ignored & (masked_choice != LANE_KEEP_INDEX)
         shift = np.array([d.follow_accel_shift for d in group])
         shifts_ignored = np.abs(shift[ignored & ~np.isnan(shift)])
+        taken = {
+            c: float((given[allowed[:, j]] == j).mean())
+            if allowed[:, j].any()
+            else np.nan
+            for j, c in enumerate(LANE_COMMANDS)
+            if j != LANE_KEEP_INDEX
+        }
         rows.append(
             {
                 "lane": lane,
@@ -326,6 +337,7 @@ def q_values_by_position(
                 },
                 "share_ignored": float(ignored.mean()),
                 "share_masked_change": float(masked_change.mean()),
+                **{f"taken_{c}": v for c, v in taken.items()},
                 "accel_shift_ignored": (
                     float(shifts_ignored.mean()) if shifts_ignored.size else np.nan
                 ),
