@@ -4,7 +4,8 @@ Layout: :mod:`.profiles` (budgets), :mod:`.cell` (train and test one algorithm
 × seed, resumable), :mod:`.backends` (local process pool or Ray),
 :mod:`.table` (Table IV), :mod:`.outcomes` (exit, crash, missed exit and
 timeout shares per seed), :mod:`.diagnostics` (where a cell's CAVs fail),
-:mod:`.figures`, :mod:`.report`, :mod:`.cli`.
+:mod:`.compare` (two runs paired by seed), :mod:`.figures`, :mod:`.report`,
+:mod:`.cli`.
 """
 
 from hierarchical_agents.benchmark.cli import main
