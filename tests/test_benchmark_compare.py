@@ -108,6 +108,10 @@ def test_read_run__refuses_a_folder_without_a_finished_cell(tmp_path):
     write_cell(tmp_path, "PAH-DNN", 0, [1.0], finished=False)
     with pytest.raises(ValueError, match="no finished cell"):
         read_run(tmp_path)
+    write_cell(tmp_path, "PAH-DNN", 1, [1.0])
+    (tmp_path / "cells" / "PAH-DNN" / "seed_1" / "settings.json").unlink()
+    with pytest.raises(ValueError, match="seed_1 holds results without settings"):
+        read_run(tmp_path)
 
 
 def test_setting_differences__name_changed_settings_and_cpu_not_seed_or_commit():

@@ -53,12 +53,19 @@ def read_run(folder: str | Path) -> Run:
     """Every finished cell (one with ``result.json``) of a benchmark folder.
 
     Raises:
-        ValueError: if the folder holds no finished cell.
+        ValueError: if the folder holds no finished cell, or a finished cell
+            without ``settings.json`` (run before cells recorded it), whose
+            settings cannot be compared.
     """
     run = Run(Path(folder))
     for cell in sorted(run.folder.glob("cells/*/seed_*")):
         if not (cell / "result.json").exists():
             continue
+        if not (cell / SETTINGS_FILE).exists():
+            raise ValueError(
+                f"{cell} holds results without {SETTINGS_FILE} (written before "
+                "settings were recorded): its settings cannot be compared"
+            )
         algorithm, seed = cell.parent.name, int(cell.name.removeprefix("seed_"))
         rows = with_not_entered(read_csv(cell / TEST_FILE))
         run.outcomes.setdefault(algorithm, {})[seed] = seed_means(rows)
