@@ -43,6 +43,7 @@ the rerun asks for the settings the folder records (:func:`settings_conflict`).
 
 from __future__ import annotations
 
+import copy
 import csv
 import io
 import json
@@ -214,29 +215,42 @@ change, a finished cell's trained model is tested again instead of refused."""
 
 def _differing_settings(spec: CellSpec) -> dict[str, tuple[Any, Any]]:
     """Each setting ``spec``'s folder records otherwise: (recorded, asked)."""
-    recorded = read_json(spec.folder / SETTINGS_FILE)["settings"]
-    wanted = cell_settings(spec)
-    if spec.algorithm == RULE_BASED:
-        # No learner: folders recorded before --set skipped this row hold the
-        # items they were given, and ran the same driver whatever they held.
-        recorded.pop("overrides", None)
-        wanted.pop("overrides", None)
-    else:
-        recorded_groups = recorded.get("overrides")
-        if isinstance(recorded_groups, dict):
-            for group, params in wanted["overrides"].items():
-                _fill_fields_added_later(
-                    recorded_groups.get(group), params, FIELDS_ADDED_LATER
-                )
-    for key in ("env_config", "train_env_config"):
-        _fill_fields_added_later(
-            recorded.get(key), wanted.get(key), CONFIG_FIELDS_ADDED_LATER
-        )
+    recorded, wanted = comparable_settings(
+        read_json(spec.folder / SETTINGS_FILE)["settings"], cell_settings(spec)
+    )
     return {
         k: (recorded.get(k), wanted.get(k))
         for k in sorted({*recorded, *wanted})
         if recorded.get(k) != wanted.get(k)
     }
+
+
+def comparable_settings(
+    first: dict[str, Any], second: dict[str, Any]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Two cells' recorded ``settings`` made comparable, as copies.
+
+    A rule-based cell's overrides are dropped (no learner: folders recorded
+    before --set skipped this row hold the items they were given, and ran the
+    same driver whatever they held). A settings group that lacks a field the
+    other's same group has, and that was added later (the learners'
+    ``FIELDS_ADDED_LATER``, the env's ``CONFIG_FIELDS_ADDED_LATER``), gets the
+    value the code before the field behaved as.
+    """
+    first, second = copy.deepcopy(first), copy.deepcopy(second)
+    if RULE_BASED in (first.get("algorithm"), second.get("algorithm")):
+        first.pop("overrides", None)
+        second.pop("overrides", None)
+    for a, b in ((first, second), (second, first)):
+        a_groups, b_groups = a.get("overrides"), b.get("overrides")
+        if isinstance(a_groups, dict) and isinstance(b_groups, dict):
+            for group, params in b_groups.items():
+                _fill_fields_added_later(
+                    a_groups.get(group), params, FIELDS_ADDED_LATER
+                )
+        for key in ("env_config", "train_env_config"):
+            _fill_fields_added_later(a.get(key), b.get(key), CONFIG_FIELDS_ADDED_LATER)
+    return first, second
 
 
 def _fill_fields_added_later(

@@ -20,7 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from hierarchical_agents.benchmark.cell import SETTINGS_FILE, TEST_FILE, read_csv
+from hierarchical_agents.benchmark.cell import (
+    SETTINGS_FILE,
+    TEST_FILE,
+    comparable_settings,
+    read_csv,
+)
 from hierarchical_agents.benchmark.outcomes import (
     OUTCOMES,
     confidence_interval,
@@ -29,8 +34,6 @@ from hierarchical_agents.benchmark.outcomes import (
 )
 from hierarchical_agents.benchmark.profiles import ALL_ROWS
 from hierarchical_agents.benchmark.storage import read_json
-from hierarchical_agents.hyperparams import FIELDS_ADDED_LATER
-from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
 
 
 @dataclass
@@ -82,37 +85,31 @@ def setting_differences(
 
     The seed and the git commit are left out (the seed is the pairing, a
     commit names code, not behaviour); the CPU is kept (``platform.cpu``).
-    A field missing from a folder recorded before the field existed counts
-    at the value that folder ran (the learners' ``FIELDS_ADDED_LATER``, the
-    env's ``CONFIG_FIELDS_ADDED_LATER``), as a rerun's settings check counts it.
+    The settings are compared as a rerun's settings check compares them
+    (:func:`~hierarchical_agents.benchmark.cell.comparable_settings`): a field
+    that a folder recorded before the field existed lacks counts at the value
+    that folder ran.
 
     Returns:
         ``{key: (base value, variant value)}``, sorted by key; None stands for
         a key one side does not record.
     """
-    flat_base, flat_variant = _recorded(base), _recorded(variant)
+    flat_base, flat_variant = (
+        {
+            **_flatten({k: v for k, v in settings.items() if k != "seed"}),
+            "platform.cpu": record.get("platform", {}).get("cpu"),
+        }
+        for record, settings in zip(
+            (base, variant),
+            comparable_settings(base["settings"], variant["settings"]),
+            strict=True,
+        )
+    )
     return {
         k: (flat_base.get(k), flat_variant.get(k))
         for k in sorted({*flat_base, *flat_variant})
         if flat_base.get(k) != flat_variant.get(k)
     }
-
-
-def _recorded(record: Mapping[str, Any]) -> dict[str, Any]:
-    """A settings.json as ``{dotted key: value}``, later fields filled in."""
-    settings = {k: v for k, v in record["settings"].items() if k != "seed"}
-    overrides = settings.get("overrides")
-    if isinstance(overrides, dict):
-        settings["overrides"] = {
-            group: {**FIELDS_ADDED_LATER, **p} if isinstance(p, dict) else p
-            for group, p in overrides.items()
-        }
-    for key in ("env_config", "train_env_config"):
-        if isinstance(settings.get(key), dict):
-            settings[key] = {**CONFIG_FIELDS_ADDED_LATER, **settings[key]}
-    flat = _flatten(settings)
-    flat["platform.cpu"] = record.get("platform", {}).get("cpu")
-    return flat
 
 
 def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
@@ -165,9 +162,9 @@ def compare_runs(
         seeds = sorted(set(base.outcomes[algorithm]) & set(variant.outcomes[algorithm]))
         if not seeds:
             continue
-        ours = [variant.outcomes[algorithm][s]["success_rate"] for s in seeds]
-        theirs = [base.outcomes[algorithm][s]["success_rate"] for s in seeds]
-        diffs = [v - b for v, b in zip(ours, theirs, strict=True)]
+        variant_exit = [variant.outcomes[algorithm][s]["success_rate"] for s in seeds]
+        base_exit = [base.outcomes[algorithm][s]["success_rate"] for s in seeds]
+        diffs = [v - b for v, b in zip(variant_exit, base_exit, strict=True)]
         rows.append(
             {
                 "algorithm": algorithm,
@@ -177,10 +174,10 @@ def compare_runs(
                 "diff_per_seed": diffs,
                 "diff_mean": float(np.mean(diffs)),
                 "diff_ci95": confidence_interval(diffs),
-                "base_mean": float(np.mean(theirs)),
-                "base_ci95": confidence_interval(theirs),
-                "variant_mean": float(np.mean(ours)),
-                "variant_ci95": confidence_interval(ours),
+                "base_mean": float(np.mean(base_exit)),
+                "base_ci95": confidence_interval(base_exit),
+                "variant_mean": float(np.mean(variant_exit)),
+                "variant_ci95": confidence_interval(variant_exit),
                 "differences": setting_differences(
                     base.settings[algorithm][seeds[0]],
                     variant.settings[algorithm][seeds[0]],

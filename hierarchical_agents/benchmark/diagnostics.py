@@ -308,7 +308,7 @@ def q_values_by_position(
         q = np.stack([d.q_values for d in group])
         allowed = np.stack([d.allowed for d in group])
         given = np.array([d.command for d in group])
-        greedy = np.bincount(given, minlength=len(LANE_COMMANDS))
+        given_counts = np.bincount(given, minlength=len(LANE_COMMANDS))
         ignored = ~allowed[np.arange(len(group)), given]
         masked_choice = np.where(allowed, q, -np.inf).argmax(axis=1)
         masked_change = ignored & (masked_choice != LANE_KEEP_INDEX)
@@ -332,7 +332,7 @@ def q_values_by_position(
                 },
                 "right_minus_keep": float((q[:, 2] - q[:, 1]).mean()),
                 **{
-                    f"share_{c}": float(greedy[j] / len(group))
+                    f"share_{c}": float(given_counts[j] / len(group))
                     for j, c in enumerate(LANE_COMMANDS)
                 },
                 "share_ignored": float(ignored.mean()),
