@@ -94,22 +94,25 @@ def setting_differences(
         ``{key: (base value, variant value)}``, sorted by key; None stands for
         a key one side does not record.
     """
-    flat_base, flat_variant = (
-        {
-            **_flatten({k: v for k, v in settings.items() if k != "seed"}),
-            "platform.cpu": record.get("platform", {}).get("cpu"),
-        }
-        for record, settings in zip(
-            (base, variant),
-            comparable_settings(base["settings"], variant["settings"]),
-            strict=True,
-        )
+    base_settings, variant_settings = comparable_settings(
+        base["settings"], variant["settings"]
     )
+    flat_base = _flat_settings(base, base_settings)
+    flat_variant = _flat_settings(variant, variant_settings)
     return {
         k: (flat_base.get(k), flat_variant.get(k))
         for k in sorted({*flat_base, *flat_variant})
         if flat_base.get(k) != flat_variant.get(k)
     }
+
+
+def _flat_settings(
+    record: Mapping[str, Any], settings: Mapping[str, Any]
+) -> dict[str, Any]:
+    """``settings`` by dotted key without the seed, with ``record``'s CPU."""
+    flat = _flatten({k: v for k, v in settings.items() if k != "seed"})
+    flat["platform.cpu"] = record.get("platform", {}).get("cpu")
+    return flat
 
 
 def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
