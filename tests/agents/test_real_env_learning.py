@@ -157,6 +157,10 @@ def test_pah_stores_a_scripted_real_episode_as_its_l_windows() -> None:
     assert buf.actions[rows[0], 0] == 0 and 2 in buf.actions[rows, 0]
 
 
+#: The seeds the multi-seed learning tests train; two of three must learn.
+MAJORITY_SEEDS = (1, 2, 4)
+
+
 def lane_learner(name: str, seed: int) -> tuple[Any, Any]:
     """``name`` on ``TINY_EXIT`` with F holding the speed, and an eval env."""
     env = tiny_env(name, TINY_EXIT)
@@ -182,7 +186,7 @@ def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road(name) -> None:
     # after 6000, 8000 and 10000 steps and a seed passes if it exits at one of
     # them; two of three are asked (docs/agents.md, "Learning on the real env").
     learned = 0
-    for seed in (1, 2, 4):
+    for seed in MAJORITY_SEEDS:
         untrained, eval_env = lane_learner(name, seed)
         assert not greedy_exits(untrained, eval_env)
         model, _ = lane_learner(name, seed)
@@ -253,7 +257,7 @@ def test_d3qn__learns_to_merge_and_keep_speed_on_the_tiny_road() -> None:
         "gamma": 0.98,
     }
     merged, best_return = 0, -np.inf
-    for seed in (1, 2, 4):
+    for seed in MAJORITY_SEEDS:
         model = ha.make_algorithm(
             "D3QN",
             tiny_env("D3QN", TINY_EXIT),
