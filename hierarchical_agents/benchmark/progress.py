@@ -3,8 +3,11 @@
 A cell of the paper profile trains for an hour or more inside a worker
 process, where a tqdm bar would fight the top-level bar that counts cells. So a
 cell prints a plain line every few episodes instead: episodes done, the
-training success rate over the last lines' episodes, time per episode and an
-estimate of the time left.
+training success rate and the time per episode over the episodes since the
+previous line, and an estimate of the time left at that rate. The rate of the
+last line's episodes, not the run's mean, makes the estimate: an episode costs
+more as the run goes on (longer trips, a fuller replay buffer, a busier host),
+so the mean since the start underestimates what is left.
 """
 
 from __future__ import annotations
@@ -58,8 +61,8 @@ class EpisodeProgress:
         self.every = every or max(1, total // LINES_PER_CELL)
         self.clock = clock
         self.write = write or (lambda line: print(line, flush=True))
-        self._start = clock()
-        self._started_at = done
+        self._last_time = clock()
+        self._last_done = done
         self._successes: list[float] = []
 
     def episode_done(self, success_rate: float) -> None:
@@ -69,7 +72,9 @@ class EpisodeProgress:
             self._successes.append(success_rate)
         if self.done % self.every and self.done != self.total:
             return
-        per_episode = (self.clock() - self._start) / (self.done - self._started_at)
+        now = self.clock()
+        per_episode = (now - self._last_time) / (self.done - self._last_done)
+        self._last_time, self._last_done = now, self.done
         left = per_episode * max(0, self.total - self.done)
         n = len(self._successes)
         success = (
