@@ -6,8 +6,9 @@ cell prints a plain line every few episodes instead: episodes done, the
 training success rate and the time per episode over the episodes since the
 previous line, and an estimate of the time left at that rate. The rate of the
 last line's episodes, not the run's mean, makes the estimate: an episode costs
-more as the run goes on (longer trips, a fuller replay buffer, a busier host),
-so the mean since the start underestimates what is left.
+more as the run goes on (episodes lengthen as the CAVs learn to drive the whole
+road, and a shared host may slow down), so the mean since the start
+underestimates what is left.
 """
 
 from __future__ import annotations
