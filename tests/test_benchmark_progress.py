@@ -12,16 +12,15 @@ from hierarchical_agents.benchmark.progress import EpisodeProgress, format_secon
 class FakeClock:
     """A clock [s] that the test advances by hand."""
 
-    def __init__(self) -> None:
-        self.now = 0.0
+    def __init__(self, start: float = 0.0) -> None:
+        self.now = start
 
     def __call__(self) -> float:
         return self.now
 
 
 def make_progress(total: int, every: int, done: int = 0, start: float = 0.0):
-    clock, lines = FakeClock(), []
-    clock.now = start
+    clock, lines = FakeClock(start), []
     progress = EpisodeProgress(
         "PAH-MLGAT seed 0",
         total,
