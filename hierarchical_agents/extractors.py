@@ -15,7 +15,7 @@ class                   paper name   graph use
 ``MLPExtractor``        DNN          none: the CAV's own node features
 ``GCNExtractor``        GCN          weighted (multilevel) or binary
 ``MGATExtractor``       MGAT         edges only (weights ignored)
-``MLMGATExtractor``     ML-MGAT      logits × edge weight a_uv
+``MLMGATExtractor``     ML-MGAT      logits × edge weight a_uv (or + log a_uv)
 ======================= ============ ===================================
 """
 
@@ -189,6 +189,21 @@ class GCNExtractor(_GraphExtractor):
         super().__init__(observation_space, dimension, features_dim, layers)
 
 
+def _gat_layers(
+    in_features: int,
+    hidden_dim: int,
+    features_dim: int,
+    n_layers: int,
+    heads: int,
+    edge_weighting: str,
+) -> list[nn.Module]:
+    """The attention layers of MGAT / ML-MGAT."""
+    return [
+        RowGATConv(i, o, heads=heads, edge_weighting=edge_weighting)
+        for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
+    ]
+
+
 class MGATExtractor(_GraphExtractor):
     """Multi-head GAT (heads summed); edge weights only mark which edges exist.
 
@@ -201,8 +216,6 @@ class MGATExtractor(_GraphExtractor):
         heads: number of attention heads K (Table III: 3).
     """
 
-    weighted = False
-
     def __init__(
         self,
         observation_space: spaces.Dict,
@@ -213,17 +226,48 @@ class MGATExtractor(_GraphExtractor):
         heads: int = 3,
     ) -> None:
         in_features = observation_space[nodes_key(dimension)].shape[-1]
-        layers = [
-            RowGATConv(i, o, heads=heads, weighted=self.weighted)
-            for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
-        ]
+        layers = _gat_layers(
+            in_features, hidden_dim, features_dim, n_layers, heads, "none"
+        )
         super().__init__(observation_space, dimension, features_dim, layers)
 
 
-class MLMGATExtractor(MGATExtractor):
-    """ML-MGAT: multi-head GAT whose logits are multiplied by the edge weights.
+class MLMGATExtractor(_GraphExtractor):
+    """ML-MGAT: multi-head GAT whose attention logits use the edge weights.
 
-    Same arguments as ``MGATExtractor``.
+    Args:
+        observation_space: the env's Dict observation space.
+        dimension: ``"L"`` or ``"F"``.
+        features_dim: embedding size per CAV slot.
+        hidden_dim: width of the hidden graph layers.
+        n_layers: number of graph layers.
+        heads: number of attention heads K (Table III: 3).
+        edge_weighting: ``"scale_logits"`` (§IV-C: logits × a_uv, the default)
+            or ``"log_bias"`` (logits + log a_uv, not in the paper: attention
+            ∝ a_uv · exp(logit), so an edge of weight ≈ 0 draws none); see
+            ``layers.RowGATConv``.
+
+    Raises:
+        ValueError: for another ``edge_weighting``.
     """
 
-    weighted = True
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        dimension: str = "L",
+        features_dim: int = 64,
+        hidden_dim: int = 64,
+        n_layers: int = 1,
+        heads: int = 3,
+        edge_weighting: str = "scale_logits",
+    ) -> None:
+        if edge_weighting not in ("scale_logits", "log_bias"):
+            raise ValueError(
+                "MLMGATExtractor's edge_weighting must be 'scale_logits' or "
+                f"'log_bias', got {edge_weighting!r} (MGATExtractor ignores weights)"
+            )
+        in_features = observation_space[nodes_key(dimension)].shape[-1]
+        layers = _gat_layers(
+            in_features, hidden_dim, features_dim, n_layers, heads, edge_weighting
+        )
+        super().__init__(observation_space, dimension, features_dim, layers)

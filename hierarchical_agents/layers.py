@@ -23,6 +23,10 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 _NO_EDGE = -1e9  # finite "minus infinity": an empty row softmaxes without NaN
+_MIN_WEIGHT = 1e-30  # log of an edge weight is taken at this floor or above
+
+EDGE_WEIGHTINGS = ("none", "scale_logits", "log_bias")
+"""How ``RowGATConv`` uses the edge weights a_uv in its attention logits."""
 
 
 def gather_rows(values: Tensor, rows: Tensor) -> Tensor:
@@ -45,14 +49,22 @@ class RowGATConv(nn.Module):
         h'_u = \sum_{k=1}^K \sigma\Big(\sum_{v \in \mathcal{N}_u}
             \alpha^k_{uv} W_k h_v + b_k\Big).
 
-    ``weighted=False`` drops the factor :math:`a_{uv}` (plain MGAT; the weights
-    then only say which edges exist).
+    ``edge_weighting`` picks how :math:`a_{uv}` enters:
+
+    - ``"scale_logits"`` (ML-MGAT, §IV-C, the formula above): the logit is
+      multiplied by :math:`a_{uv}`, so an edge of weight ≈ 0 gets a logit ≈ 0,
+      neither suppressed nor favoured against the others.
+    - ``"log_bias"`` (not in the paper): :math:`e^k_{uv} = \mathrm{LeakyReLU}(\cdot)
+      + \log a_{uv}`, so :math:`\alpha^k_{uv} \propto a_{uv}\,
+      e^{\mathrm{LeakyReLU}(\cdot)}` and an edge's attention shrinks with its
+      weight, to 0 as the weight does.
+    - ``"none"`` (plain MGAT): the weights only say which edges exist.
 
     Args:
         in_channels: input features per node.
         out_channels: output features per node (and per head).
         heads: number of heads K.
-        weighted: multiply the logits by the edge weights (ML-MGAT).
+        edge_weighting: one of :data:`EDGE_WEIGHTINGS`, see above.
         negative_slope: LeakyReLU slope.
 
     Shapes:
@@ -66,15 +78,20 @@ class RowGATConv(nn.Module):
         in_channels: int,
         out_channels: int,
         heads: int = 3,
-        weighted: bool = True,
+        edge_weighting: str = "scale_logits",
         negative_slope: float = 0.2,
     ) -> None:
         super().__init__()
         if heads < 1:
             raise ValueError(f"heads must be >= 1, got {heads}")
+        if edge_weighting not in EDGE_WEIGHTINGS:
+            raise ValueError(
+                f"edge_weighting must be one of {EDGE_WEIGHTINGS}, "
+                f"got {edge_weighting!r}"
+            )
         self.heads = heads
         self.out_channels = out_channels
-        self.weighted = weighted
+        self.edge_weighting = edge_weighting
         self.negative_slope = negative_slope
         self.lin = nn.Linear(in_channels, heads * out_channels, bias=False)
         self.att_src = nn.Parameter(torch.empty(1, 1, heads, out_channels))
@@ -113,8 +130,10 @@ class RowGATConv(nn.Module):
         alpha_dst = (x_dst @ dst).transpose(1, 2).unsqueeze(3)  # [B, H, R, 1]
         logits = F.leaky_relu(alpha_src + alpha_dst, self.negative_slope)
         weight = (adj * mask.unsqueeze(1)).unsqueeze(1)  # [B, 1, R, N]
-        if self.weighted:
+        if self.edge_weighting == "scale_logits":
             logits = logits * weight
+        elif self.edge_weighting == "log_bias":
+            logits = logits + weight.clamp_min(_MIN_WEIGHT).log()
         edge = weight > 0
         return logits.masked_fill(~edge, _NO_EDGE).softmax(dim=-1) * edge
 

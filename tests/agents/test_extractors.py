@@ -89,6 +89,26 @@ def test_mlmgat__depends_on_edge_weights_but_mgat_only_on_edges() -> None:
     assert not torch.allclose(ml(rescaled), ml(obs))
 
 
+def test_mlmgat__log_bias_differs_from_scaled_logits_on_weighted_edges() -> None:
+    env = FakeRampEnv()
+    obs = batch_obs(env, 4)
+    torch.manual_seed(0)
+    scaled = MLMGATExtractor(env.observation_space, "L", features_dim=16)
+    torch.manual_seed(0)
+    log_bias = MLMGATExtractor(
+        env.observation_space, "L", features_dim=16, edge_weighting="log_bias"
+    )
+    assert not torch.allclose(log_bias(obs), scaled(obs))
+
+
+@pytest.mark.parametrize("edge_weighting", ["none", "log"])
+def test_mlmgat__bad_edge_weighting_raises(edge_weighting: str) -> None:
+    with pytest.raises(ValueError, match="edge_weighting"):
+        MLMGATExtractor(
+            FakeRampEnv().observation_space, "L", edge_weighting=edge_weighting
+        )
+
+
 def test_extractor__accepts_full_or_cav_rows_adjacency() -> None:
     env = FakeRampEnv()
     ext = GCNExtractor(env.observation_space, "L", features_dim=8)

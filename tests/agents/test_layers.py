@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch_geometric.nn import DenseGATConv, DenseGCNConv
 
-from hierarchical_agents.layers import RowGATConv, RowGCNConv
+from hierarchical_agents.layers import EDGE_WEIGHTINGS, RowGATConv, RowGCNConv
 
 B, N, M, F_IN, C, H = 3, 9, 3, 6, 5, 3
 
@@ -31,10 +31,10 @@ def pyg_gat_like(layer: RowGATConv) -> DenseGATConv:
     return ref
 
 
-@pytest.mark.parametrize("weighted", [True, False])
-def test_row_gat__equals_pyg_dense_gat_on_unit_weights(weighted: bool) -> None:
+@pytest.mark.parametrize("edge_weighting", EDGE_WEIGHTINGS)
+def test_row_gat__equals_pyg_dense_gat_on_unit_weights(edge_weighting: str) -> None:
     torch.manual_seed(0)
-    layer = RowGATConv(F_IN, C, heads=H, weighted=weighted)
+    layer = RowGATConv(F_IN, C, heads=H, edge_weighting=edge_weighting)
     x, adj, mask = random_graph(1)
     ours = layer.head_outputs(x, adj, mask).reshape(B, N, H * C)
     theirs = pyg_gat_like(layer)(x, adj, add_loop=False)
@@ -68,21 +68,51 @@ def test_row_gat__zero_attention_on_non_edges_and_rows_sum_to_one() -> None:
     torch.testing.assert_close(alpha.sum(-1), torch.ones(B, H, N))
 
 
-def test_row_gat__logits_multiplied_by_edge_weight() -> None:
-    torch.manual_seed(0)
-    layer = RowGATConv(F_IN, C, heads=1, weighted=True)
-    x, adj, mask = random_graph(5, binary=False)
-    alpha = layer.attention(x, adj, mask)[0, 0, 0]
+def _row0_logits(layer: RowGATConv, x: torch.Tensor) -> torch.Tensor:
+    """Unweighted LeakyReLU logits of node 0 toward every node, sample 0."""
     xw = layer.lin(x[0])
-    e = torch.nn.functional.leaky_relu(
+    return torch.nn.functional.leaky_relu(
         (xw * layer.att_src[0, 0, 0]).sum(-1) + (xw[0] * layer.att_dst[0, 0, 0]).sum(),
         0.2,
     )
-    e = e * adj[0, 0]
+
+
+def test_row_gat__logits_multiplied_by_edge_weight() -> None:
+    torch.manual_seed(0)
+    layer = RowGATConv(F_IN, C, heads=1, edge_weighting="scale_logits")
+    x, adj, mask = random_graph(5, binary=False)
+    alpha = layer.attention(x, adj, mask)[0, 0, 0]
+    e = _row0_logits(layer, x) * adj[0, 0]
     edges = adj[0, 0] > 0
     expected = torch.zeros(N)
     expected[edges] = torch.softmax(e[edges], dim=0)
     torch.testing.assert_close(alpha, expected)
+
+
+def test_row_gat__log_bias_attention_proportional_to_weight() -> None:
+    torch.manual_seed(0)
+    layer = RowGATConv(F_IN, C, heads=1, edge_weighting="log_bias")
+    x, adj, mask = random_graph(5, binary=False)
+    alpha = layer.attention(x, adj, mask)[0, 0, 0]
+    unnormalised = adj[0, 0] * _row0_logits(layer, x).exp()
+    torch.testing.assert_close(alpha, unnormalised / unnormalised.sum())
+
+
+def test_row_gat__log_bias_edge_of_vanishing_weight_draws_no_attention() -> None:
+    torch.manual_seed(0)
+    x, adj, mask = random_graph(9)
+    adj[:, 0, 1] = 1e-12  # an edge that exists, with a weight of almost 0
+    log_bias = RowGATConv(F_IN, C, heads=H, edge_weighting="log_bias")
+    scaled = RowGATConv(F_IN, C, heads=H, edge_weighting="scale_logits")
+    scaled.load_state_dict(log_bias.state_dict())
+    assert log_bias.attention(x, adj, mask)[:, :, 0, 1].max() < 1e-9
+    # scaled logits: that edge's logit is ~0, so it keeps a share of the softmax
+    assert scaled.attention(x, adj, mask)[:, :, 0, 1].min() > 1e-3
+
+
+def test_row_gat__unknown_edge_weighting_raises() -> None:
+    with pytest.raises(ValueError, match="edge_weighting"):
+        RowGATConv(F_IN, C, edge_weighting="weighted")
 
 
 def test_row_gat__empty_row_gives_finite_output() -> None:

@@ -33,6 +33,20 @@ def test_save_load__identical_predictions(tmp_path) -> None:
         obs, *_ = env.step(a)
 
 
+def test_save_load__keeps_the_extractor_kwargs_of_every_network(tmp_path) -> None:
+    kwargs = fast_pah_kwargs()
+    kwargs["features_extractor_kwargs"]["edge_weighting"] = "log_bias"
+    model = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
+    model.learn(60, progress_bar=False)
+    model.save(tmp_path / "model")
+    loaded = ha.PAH.load(tmp_path / "model", env=FakeRampEnv())
+    nets = [loaded.lane_agent.q_net, loaded.follow_agent.actor]
+    nets.append(loaded.follow_agent.critic)
+    layers = [m for net in nets for m in net.modules() if hasattr(m, "edge_weighting")]
+    assert len(layers) == 3
+    assert {layer.edge_weighting for layer in layers} == {"log_bias"}
+
+
 def test_save_load__d3qn_and_generic_loader(tmp_path) -> None:
     env = FakeRampEnv()
     model = ha.make_algorithm("D3QN", env, seed=0, features_extractor_kwargs=SMALL_NETS)
