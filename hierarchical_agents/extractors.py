@@ -21,6 +21,8 @@ class                   paper name   graph use
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -189,21 +191,6 @@ class GCNExtractor(_GraphExtractor):
         super().__init__(observation_space, dimension, features_dim, layers)
 
 
-def _gat_layers(
-    in_features: int,
-    hidden_dim: int,
-    features_dim: int,
-    n_layers: int,
-    heads: int,
-    edge_weighting: str,
-) -> list[nn.Module]:
-    """The attention layers of MGAT / ML-MGAT."""
-    return [
-        RowGATConv(i, o, heads=heads, edge_weighting=edge_weighting)
-        for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
-    ]
-
-
 class MGATExtractor(_GraphExtractor):
     """Multi-head GAT (heads summed); edge weights only mark which edges exist.
 
@@ -214,42 +201,15 @@ class MGATExtractor(_GraphExtractor):
         hidden_dim: width of the hidden graph layers.
         n_layers: number of graph layers.
         heads: number of attention heads K (Table III: 3).
-    """
-
-    def __init__(
-        self,
-        observation_space: spaces.Dict,
-        dimension: str = "L",
-        features_dim: int = 64,
-        hidden_dim: int = 64,
-        n_layers: int = 1,
-        heads: int = 3,
-    ) -> None:
-        in_features = observation_space[nodes_key(dimension)].shape[-1]
-        layers = _gat_layers(
-            in_features, hidden_dim, features_dim, n_layers, heads, "none"
-        )
-        super().__init__(observation_space, dimension, features_dim, layers)
-
-
-class MLMGATExtractor(_GraphExtractor):
-    """ML-MGAT: multi-head GAT whose attention logits use the edge weights.
-
-    Args:
-        observation_space: the env's Dict observation space.
-        dimension: ``"L"`` or ``"F"``.
-        features_dim: embedding size per CAV slot.
-        hidden_dim: width of the hidden graph layers.
-        n_layers: number of graph layers.
-        heads: number of attention heads K (Table III: 3).
-        edge_weighting: ``"scale_logits"`` (§IV-C: logits × a_uv, the default)
-            or ``"log_bias"`` (logits + log a_uv, not in the paper: attention
-            ∝ a_uv · exp(logit), so an edge of weight ≈ 0 draws none); see
-            ``layers.RowGATConv``.
+        edge_weighting: how the logits use the edge weights, one of the
+            class's ``EDGE_WEIGHTINGS`` (``layers.RowGATConv``); MGAT has only
+            ``"none"``.
 
     Raises:
-        ValueError: for another ``edge_weighting``.
+        ValueError: for an ``edge_weighting`` the class does not have.
     """
+
+    EDGE_WEIGHTINGS: tuple[str, ...] = ("none",)
 
     def __init__(
         self,
@@ -259,15 +219,33 @@ class MLMGATExtractor(_GraphExtractor):
         hidden_dim: int = 64,
         n_layers: int = 1,
         heads: int = 3,
-        edge_weighting: str = "scale_logits",
+        edge_weighting: str = "none",
     ) -> None:
-        if edge_weighting not in ("scale_logits", "log_bias"):
+        if edge_weighting not in self.EDGE_WEIGHTINGS:
             raise ValueError(
-                "MLMGATExtractor's edge_weighting must be 'scale_logits' or "
-                f"'log_bias', got {edge_weighting!r} (MGATExtractor ignores weights)"
+                f"{type(self).__name__}'s edge_weighting must be one of "
+                f"{self.EDGE_WEIGHTINGS}, got {edge_weighting!r}"
             )
         in_features = observation_space[nodes_key(dimension)].shape[-1]
-        layers = _gat_layers(
-            in_features, hidden_dim, features_dim, n_layers, heads, edge_weighting
-        )
+        layers = [
+            RowGATConv(i, o, heads=heads, edge_weighting=edge_weighting)
+            for i, o in _channels(in_features, hidden_dim, features_dim, n_layers)
+        ]
         super().__init__(observation_space, dimension, features_dim, layers)
+
+
+class MLMGATExtractor(MGATExtractor):
+    """ML-MGAT: multi-head GAT whose attention logits use the edge weights.
+
+    Same arguments as ``MGATExtractor``; ``edge_weighting`` is
+    ``"scale_logits"`` (§IV-C: logits × a_uv, the default) or ``"log_bias"``
+    (logits + log a_uv, not in the paper: attention ∝ a_uv · exp(logit), so an
+    edge of weight ≈ 0 draws none).
+    """
+
+    EDGE_WEIGHTINGS = ("scale_logits", "log_bias")
+
+    def __init__(
+        self, *args: Any, edge_weighting: str = "scale_logits", **kwargs: Any
+    ) -> None:
+        super().__init__(*args, edge_weighting=edge_weighting, **kwargs)
