@@ -8,11 +8,16 @@ from fake_ramp_env import FakeRampEnv
 from stable_baselines3.common.callbacks import CheckpointCallback
 
 import hierarchical_agents as ha
+from hierarchical_agents.layers import RowGATConv
+
+
+def networks(model: ha.PAH) -> list[torch.nn.Module]:
+    """The model's online networks: L's Q-network, F's actor and critic."""
+    return [model.lane_agent.q_net, model.follow_agent.actor, model.follow_agent.critic]
 
 
 def params(model: ha.PAH) -> list[torch.Tensor]:
-    nets = [model.lane_agent.q_net, model.follow_agent.actor, model.follow_agent.critic]
-    return [p.detach().clone() for net in nets for p in net.parameters()]
+    return [p.detach().clone() for net in networks(model) for p in net.parameters()]
 
 
 def test_save_load__identical_predictions(tmp_path) -> None:
@@ -40,9 +45,8 @@ def test_save_load__keeps_the_extractor_kwargs_of_every_network(tmp_path) -> Non
     model.learn(60, progress_bar=False)
     model.save(tmp_path / "model")
     loaded = ha.PAH.load(tmp_path / "model", env=FakeRampEnv())
-    nets = [loaded.lane_agent.q_net, loaded.follow_agent.actor]
-    nets.append(loaded.follow_agent.critic)
-    layers = [m for net in nets for m in net.modules() if hasattr(m, "edge_weighting")]
+    modules = [m for net in networks(loaded) for m in net.modules()]
+    layers = [m for m in modules if isinstance(m, RowGATConv)]
     assert len(layers) == 3
     assert {layer.edge_weighting for layer in layers} == {"log_bias"}
 
