@@ -13,7 +13,8 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
    vehicle alongside), the failed trips only unless ``--all-trips``; then how
    many crashes
    happened in the step of a lane decision, by command;
-2. where stopped CAVs first came to rest;
+2. where stopped CAVs first came to rest, and how many lane changes the
+   trips started, how many of them at rest;
 3. for a hierarchical learner, L's mean Q-values per lane and position bin
    between ``--x-from`` and ``--x-to``, how often each command is the greedy
    one, how often the greedy command is one the road ignores there (the env
@@ -36,6 +37,7 @@ import torch
 
 from hierarchical_agents.benchmark.diagnostics import (
     LANE_COMMANDS,
+    STOPPED_SPEED,
     Replay,
     q_values_by_position,
     replay_cell,
@@ -93,6 +95,22 @@ def print_stops(record: Replay) -> None:
             print(f"| {t.episode} | {t.uid} | {t.outcome} | {t.stop_x:.1f} |")
 
 
+def print_lane_changes(record: Replay) -> None:
+    """How many lane changes the trips started, and how many of them at rest."""
+    speeds = [v for t in record.trips for _, v in t.lane_change_starts]
+    at_rest = [
+        t
+        for t in record.trips
+        if any(v < STOPPED_SPEED for _, v in t.lane_change_starts)
+    ]
+    n_rest = sum(v < STOPPED_SPEED for v in speeds)
+    per_trip = len(speeds) / len(record.trips) if record.trips else math.nan
+    print(
+        f"\n{len(speeds)} lane changes started ({_number(per_trip)} per trip), "
+        f"{n_rest} of them at rest (below {STOPPED_SPEED} m/s) in {len(at_rest)} trips"
+    )
+
+
 def print_q_values(
     record: Replay, bin_width: float, x_from: float, x_to: float
 ) -> None:
@@ -147,6 +165,7 @@ def main() -> None:
     record = replay_cell(args.cell, args.episodes)
     print_trips(record, args.all_trips)
     print_stops(record)
+    print_lane_changes(record)
     print_q_values(record, args.bin, args.x_from, args.x_to)
 
 

@@ -102,6 +102,12 @@ def test_inspect_cell_script__prints_every_trip_with_its_end_and_last_command(ce
         assert printed[5] == (
             f"{trip.last_command} ({trip.command_age:.1f}; {front:.2f} / {rear:.2f})"
         )
+    starts = [v for t in record.trips for _, v in t.lane_change_starts]
+    at_rest = sum(v < 0.5 for v in starts)
+    assert (
+        f"{len(starts)} lane changes started ({len(starts) / 10:.2f} per trip), "
+        f"{at_rest} of them at rest"
+    ) in run.stdout
     crashed = sum(t.outcome == "crashed" for t in record.trips)
     assert (f"of {crashed} crashes in the step of a lane decision" in run.stdout) == (
         crashed > 0
@@ -235,6 +241,20 @@ def test_replay__records_each_trips_last_lane_command_and_its_age():
     assert steps.max() >= 1.0  # the age grows between decisions
     ended = [t for t in record.trips if t.outcome]
     assert ended and all(t.end_x > 0.0 for t in ended)
+
+
+def test_replay__records_where_and_how_fast_each_lane_change_started():
+    env = MixedAutonomyRampEnv()
+    record = replay(ScriptedPolicy(env, "slow_lane"), env, TEST_SEED_BASE, 1)
+    counts = env.simulator.state.n_lane_changes[: env.cfg.n_cavs]  # at the end
+    assert len(record.trips) == env.cfg.n_cavs
+    assert sum(len(t.lane_change_starts) for t in record.trips) == counts.sum() > 0
+    merge_end = env.cfg.merge_end
+    for trip in record.trips:
+        if trip.outcome == "exited":  # the merge, then the move to the exit
+            (merge_x, merge_v), (exit_x, _) = trip.lane_change_starts
+            assert trip.lanes[0][1] == -1 and merge_x < merge_end < exit_x
+            assert merge_x <= trip.lanes[1][0] and merge_v > 0.0
 
 
 def test_observe__keeps_the_first_stop_and_a_new_trip_per_vehicle():

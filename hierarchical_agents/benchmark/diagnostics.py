@@ -9,6 +9,9 @@ env and tested model) and records what the shares leave out:
   from one that weaved between lanes 1 and 2;
 - where a CAV first came to rest (speed below :data:`STOPPED_SPEED`): the
   acceleration-lane stall behind a timeout;
+- where and how fast each lane change started: a CAV that weaves between
+  lanes, or changes lanes at rest (the simulator's timed lane changes allow
+  it, highway-env's steering does not);
 - where a trip ended and the lane command of its last lane decision, with how
   long before the end it came and the CAV's own safety coefficients κ toward
   the front and the rear neighbour of the lane the command points to (its own
@@ -79,6 +82,8 @@ class Trip:
             acceleration lane near the start, the deceleration lane near the
             end).
         stop_x: Position [m] where it first came to rest; None if it never did.
+        lane_change_starts: (position [m], speed [m/s]) of the CAV at the
+            start of the step in which each of its lane changes started.
         end_x: Position [m] at the last step it was seen on the road.
         end_lane: Its lane at that step.
         last_command: ``"left"``, ``"keep"`` or ``"right"``, the command of
@@ -96,6 +101,7 @@ class Trip:
     outcome: str = ""
     lanes: list[tuple[float, int]] = field(default_factory=list)
     stop_x: float | None = None
+    lane_change_starts: list[tuple[float, float]] = field(default_factory=list)
     end_x: float = 0.0
     end_lane: int = 0
     last_command: str | None = None
@@ -187,8 +193,15 @@ def replay(
                 open_trips[i].last_command = LANE_COMMANDS[command]
                 open_trips[i].command_age = 0.0
                 open_trips[i].command_kappa = (float(front), float(rear))
+            on_road, started = sim.active[:m].copy(), sim.n_lane_changes[:m].copy()
+            position, speed = sim.x[:m].copy(), sim.speed[:m].copy()
             obs, _, terminated, truncated, info = env.step(action)
             done = bool(terminated or truncated)
+            started = on_road & (env.simulator.state.n_lane_changes[:m] > started)
+            for i in np.flatnonzero(started):
+                open_trips[i].lane_change_starts.append(
+                    (float(position[i]), float(speed[i]))
+                )
             for i, outcome in enumerate(info["outcome"]):
                 if outcome not in LIVE_OUTCOMES and i in open_trips:
                     open_trips[i].outcome = str(outcome)
