@@ -1,7 +1,7 @@
 r"""Where a trained cell's CAVs fail: lane traces, stops and L's Q-values.
 
 Replays the first ``--episodes`` greedy test episodes of one benchmark cell
-(its seeds, env and tested model; see
+(its seeds, env and tested model, or the rule-based row's driver; see
 ``hierarchical_agents.benchmark.diagnostics``) and prints, as markdown:
 
 1. the outcome counts and each trip's lanes along the road (``x:lane`` where

@@ -279,11 +279,19 @@ def test_observe__keeps_the_first_stop_and_a_new_trip_per_vehicle():
     assert trips[0].uid == 8 and trips[0].stop_x is None
 
 
-def test_load_cell__refuses_the_rule_based_cell_and_an_unfinished_one(tmp_path):
-    spec = CellSpec("Rule-based", 0, str(tmp_path), 0, 1, 1, env_config=SHORT)
+def test_load_cell__replays_the_rule_based_cell_with_its_driver(tmp_path):
+    spec = CellSpec("Rule-based", 0, str(tmp_path), 0, 2, 1, env_config=SHORT)
     assert run_cell(spec).status == "done"
-    with pytest.raises(ValueError, match="rule-based"):
-        load_cell(spec.folder)
+    model, _, _ = load_cell(spec.folder)
+    assert isinstance(model, ScriptedPolicy) and model.driver.plan == "slow_lane"
+    record = replay_cell(spec.folder, 2)
+    for k, row in enumerate(read_csv(spec.folder / "test_episodes.csv")):
+        exits = sum(t.outcome == "exited" for t in record.trips if t.episode == k)
+        assert exits / 5 == pytest.approx(row["success_rate"])
+    assert not record.decisions  # no L network, no Q-values
+
+
+def test_load_cell__refuses_an_unfinished_cell(tmp_path):
     unfinished = CellSpec("PAH-DNN", 0, str(tmp_path), 1, 1, 1, env_config=SHORT)
     write_settings(unfinished)
     with pytest.raises(ValueError, match="no trained model"):

@@ -2,7 +2,8 @@
 
 A cell's test reports only shares of outcomes (exit, crash, missed exit,
 timeout). :func:`replay_cell` replays its greedy test episodes (the same seeds,
-env and tested model) and records what the shares leave out:
+env and tested model, or the rule-based driver) and records what the
+shares leave out:
 
 - each CAV trip's lanes along the road (the position where it entered each
   lane) and its outcome: a missed exit that stayed in lane 2 reads differently
@@ -44,7 +45,7 @@ from hierarchical_agents.adapter import (
 )
 from hierarchical_agents.base import CAVAlgorithm
 from hierarchical_agents.benchmark.cell import SETTINGS_FILE, first_test_seed
-from hierarchical_agents.benchmark.profiles import RULE_BASED
+from hierarchical_agents.benchmark.profiles import RULE_BASED, RULE_BASED_PLAN
 from hierarchical_agents.benchmark.storage import read_json
 from hierarchical_agents.benchmark.validation import BEST_MODEL_FILE
 from hierarchical_agents.pah import PAH
@@ -359,29 +360,31 @@ def q_values_by_position(
     return rows
 
 
-def load_cell(folder: str | Path) -> tuple[CAVAlgorithm, MixedAutonomyRampEnv, int]:
+def load_cell(
+    folder: str | Path,
+) -> tuple[CAVAlgorithm | ScriptedPolicy, MixedAutonomyRampEnv, int]:
     """A finished cell's tested model, its test env and its first test seed.
 
     The tested model is ``best_model.zip`` when the cell validated, else
-    ``model.zip`` (as the cell chose it); the env is the one the cell's
+    ``model.zip`` (as the cell chose it), and for the rule-based cell its
+    driver (``RULE_BASED_PLAN``); the env is the one the cell's
     ``settings.json`` records.
 
     Raises:
-        ValueError: For the rule-based cell (no model) or a folder without a
-            trained model.
+        ValueError: For a learned cell without a trained model (unfinished).
     """
     folder = Path(folder)
     settings = read_json(folder / SETTINGS_FILE)["settings"]
-    if settings["algorithm"] == RULE_BASED:
-        raise ValueError(f"{folder} is the rule-based cell: it has no model")
-    path = folder / (BEST_MODEL_FILE if settings.get("validate_every") else "model.zip")
-    if not path.exists():
-        raise ValueError(f"{folder} has no trained model (the cell is unfinished)")
     config = {**CONFIG_FIELDS_ADDED_LATER, **settings["env_config"]}
     config["record_trajectories"] = False
     env = MixedAutonomyRampEnv(config=config)
-    model = load_algorithm(str(path), env=env)
-    return model, env, first_test_seed(int(settings["seed"]))
+    seed = first_test_seed(int(settings["seed"]))
+    if settings["algorithm"] == RULE_BASED:
+        return ScriptedPolicy(env, RULE_BASED_PLAN), env, seed
+    path = folder / (BEST_MODEL_FILE if settings.get("validate_every") else "model.zip")
+    if not path.exists():
+        raise ValueError(f"{folder} has no trained model (the cell is unfinished)")
+    return load_algorithm(str(path), env=env), env, seed
 
 
 def replay_cell(folder: str | Path, n_episodes: int) -> Replay:
