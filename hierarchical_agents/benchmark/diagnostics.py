@@ -194,11 +194,11 @@ def replay(
                 open_trips[i].last_command = LANE_COMMANDS[command]
                 open_trips[i].command_age = 0.0
                 open_trips[i].command_kappa = (float(front), float(rear))
-            on_road, started = sim.active[:m].copy(), sim.n_lane_changes[:m].copy()
+            on_road, changes = sim.active[:m].copy(), sim.n_lane_changes[:m].copy()
             position, speed = sim.x[:m].copy(), sim.speed[:m].copy()
             obs, _, terminated, truncated, info = env.step(action)
             done = bool(terminated or truncated)
-            started = on_road & (env.simulator.state.n_lane_changes[:m] > started)
+            started = on_road & (env.simulator.state.n_lane_changes[:m] > changes)
             for i in np.flatnonzero(started):
                 open_trips[i].lane_change_starts.append(
                     (float(position[i]), float(speed[i]))
