@@ -9,6 +9,8 @@ step; :meth:`EpisodeMetrics.summary` gives, over the CAVs that appeared:
 - ``travel_time``: from appearance to leaving the road [s]; a CAV still driving
   at the time limit counts ``episode_seconds`` − appearance.
 - ``energy``: tractive energy per CAV trip [MJ].
+- ``n_lane_changes``: lane changes started per CAV trip, the merge and the
+  exit changes included (not in the paper; the comfort term f3 charges each).
 - ``reward_L``: L reward per decision: the L rewards paid over the CAV's
   trip divided by its decision windows, ceil(steps / Δ).
 - ``reward_F``: F reward per step.
@@ -18,10 +20,10 @@ step; :meth:`EpisodeMetrics.summary` gives, over the CAVs that appeared:
   start), so that the five shares sum to 1 at the episode's end.
 - ``n_appeared``: CAVs that appeared.
 - ``n_exited``: CAVs that exited, and ``n_braking_exited``,
-  ``travel_time_exited``, ``energy_exited``: the three trip metrics over those
-  CAVs only (NaN when none exited). A crashed CAV's trip is short and cheap, a
-  stalled one's long; over all CAVs the trip metrics mix them with the trips
-  that did the task.
+  ``travel_time_exited``, ``energy_exited``, ``n_lane_changes_exited``: the
+  four trip metrics over those CAVs only (NaN when none exited). A crashed
+  CAV's trip is short and cheap, a stalled one's long; over all CAVs the trip
+  metrics mix them with the trips that did the task.
 
 A step counts for a CAV when it was on the road at the start of the step
 (so not the step in which it appears, but the one in which it leaves).
@@ -78,6 +80,7 @@ class EpisodeMetrics:
         self.outcome = np.full(m, int(Outcome.PENDING), dtype=np.int64)
         self.energy = np.zeros(m)  # [J]
         self.n_braking = np.zeros(m, dtype=np.int64)
+        self.n_lane_changes = np.zeros(m, dtype=np.int64)
         self.braking = np.zeros(m, dtype=bool)
         self.reward_l = np.zeros(m)
         self.reward_f = np.zeros(m)
@@ -104,8 +107,9 @@ class EpisodeMetrics:
 
         Args:
             sim: The simulator after the step (``outcome_time`` [s]).
-            report: The step's report (``energy``, ``accel``, ``finished``,
-                ``appeared``, ``outcome``).
+            report: The step's report (``energy``, ``accel``,
+                ``lane_change_started``, ``finished``, ``appeared``,
+                ``outcome``).
             reward_l: [M] L reward paid with this step.
             reward_f: [M] F reward of the step.
         """
@@ -117,6 +121,7 @@ class EpisodeMetrics:
         hard = drove & (np.asarray(report.accel) <= self.braking_threshold)
         self.n_braking += hard & ~self.braking
         self.braking = hard
+        self.n_lane_changes += drove & np.asarray(report.lane_change_started, bool)
         self.energy += np.where(drove, report.energy, 0.0)
         self.reward_l += np.where(drove, reward_l, 0.0)
         self.reward_f += np.where(drove, reward_f, 0.0)
@@ -148,6 +153,7 @@ class EpisodeMetrics:
             "n_braking": _mean(self.n_braking, appeared),
             "travel_time": _mean(trip_time, appeared),
             "energy": _mean(self.energy / _JOULES_PER_MJ, appeared),
+            "n_lane_changes": _mean(self.n_lane_changes, appeared),
             "reward_L": _mean(self.reward_l / np.maximum(windows, 1), appeared),
             "reward_F": _mean(self.reward_f / np.maximum(self.n_steps, 1), appeared),
             "crash_rate": rates["crash_rate"],
@@ -159,6 +165,7 @@ class EpisodeMetrics:
             "n_braking_exited": _mean(self.n_braking, exited),
             "travel_time_exited": _mean(trip_time, exited),
             "energy_exited": _mean(self.energy / _JOULES_PER_MJ, exited),
+            "n_lane_changes_exited": _mean(self.n_lane_changes, exited),
         }
 
 

@@ -222,6 +222,37 @@ def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
     assert "(reused 2 finished cells)" in _run(copy, *args).stdout
 
 
+def test_cell_tested_by_an_older_version__report_refused_until_tested_again(
+    first_run, tmp_path
+):
+    import shutil
+
+    out, _ = first_run
+    copy = tmp_path / "copy"
+    shutil.copytree(out / "cells" / "PAH-DNN", copy / "cells" / "PAH-DNN")
+    cell = copy / "cells" / "PAH-DNN" / "seed_0"
+    trained = {n: (cell / n).read_bytes() for n in ("model.zip", "train_episodes.csv")}
+    with open(cell / "test_episodes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    with open(cell / "test_episodes.csv", "w", newline="") as f:
+        names = [k for k in rows[0] if k != "n_lane_changes_exited"]
+        writer = csv.DictWriter(f, names, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    # a report that includes the cell without testing it is refused
+    proc = _run(copy, "--algos", "Rule-based")
+    assert proc.returncode == 1
+    assert "report not written" in proc.stderr and "Traceback" not in proc.stderr
+    assert "n_lane_changes_exited" in proc.stderr and "rerun" in proc.stderr
+    proc = _run(copy, "--algos", "PAH-DNN")  # the fix: its model is tested again
+    assert proc.returncode == 0, proc.stderr
+    assert "reused" not in proc.stdout
+    assert {n: (cell / n).read_bytes() for n in trained} == trained  # not retrained
+    with open(cell / "test_episodes.csv", newline="") as f:
+        assert "n_lane_changes_exited" in next(csv.reader(f))
+    assert (copy / "table_iv.md").exists()
+
+
 def _tiny_cell(out_dir, seed: int, train_episodes: int):
     """A PAH-DNN cell of 20 s episodes that checkpoints after every episode."""
     from hierarchical_agents.benchmark.cell import CellSpec

@@ -7,7 +7,9 @@ import pytest
 from hierarchical_agents.benchmark import table
 
 
-def _episode(success, crash=0.0, braking=1.0, travel=60.0, energy=0.5, exited=None):
+def _episode(
+    success, crash=0.0, braking=1.0, travel=60.0, energy=0.5, changes=2.0, exited=None
+):
     """One test episode's metrics; trip metrics are those of the exited CAVs."""
     n_exited = round(5 * success) if exited is None else exited
     return {
@@ -20,6 +22,7 @@ def _episode(success, crash=0.0, braking=1.0, travel=60.0, energy=0.5, exited=No
         "n_braking_exited": braking if n_exited else float("nan"),
         "travel_time_exited": travel if n_exited else float("nan"),
         "energy_exited": energy if n_exited else float("nan"),
+        "n_lane_changes_exited": changes if n_exited else float("nan"),
         "reward_L": 0.1,
         "reward_F": 0.2,
     }
@@ -34,7 +37,10 @@ def test_improvement__positive_means_better_in_both_directions():
 
 def test_table_rows__outcome_columns_trip_counts_and_improvements():
     episodes = {
-        "PAH-DNN": [_episode(0.2, crash=0.4, travel=100), _episode(0.4, travel=120)],
+        "PAH-DNN": [
+            _episode(0.2, crash=0.4, travel=100, changes=4.0),
+            _episode(0.4, travel=120, changes=2.0),
+        ],
         "PAH-MLGAT": [_episode(0.8, crash=0.2, travel=90), _episode(1.0, travel=90)],
     }
     rows = table.table_rows(episodes)
@@ -49,7 +55,9 @@ def test_table_rows__outcome_columns_trip_counts_and_improvements():
     assert imp["success_rate"] == pytest.approx((0.9 - 0.3) / 0.3)
     assert imp["crash_rate"] == pytest.approx(0.5)  # 0.2 -> 0.1 crashes
     assert imp["travel_time_exited"] == pytest.approx((110 - 90) / 110)
+    assert imp["n_lane_changes_exited"] == pytest.approx(1 / 3)  # 3 -> 2 changes
     md = table.to_markdown(rows)
+    assert "N_lane μ" in md and "**2**" in md  # fewer lane changes rank first
     assert "**90.0%**" in md and "<u>30.0%</u>" in md
     assert "| Imp. over PAH-DNN | +200.0% |  |" in md  # no improvement of σ
     assert "exited CAVs" in md  # the legend says what the trip metrics cover
@@ -97,3 +105,8 @@ def test_old_test_rows__refused_with_the_fix():
     old = {k: v for k, v in _episode(0.4).items() if k != "n_exited"}
     with pytest.raises(ValueError, match="n_exited.*rerun"):
         table.table_rows({"PAH-DNN": [old]})
+    before_lane_changes = {
+        k: v for k, v in _episode(0.4).items() if k != "n_lane_changes_exited"
+    }
+    with pytest.raises(ValueError, match="n_lane_changes_exited.*rerun"):
+        table.table_rows({"PAH-DNN": [before_lane_changes]})

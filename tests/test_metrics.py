@@ -7,8 +7,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from mixed_autonomy_env import MixedAutonomyRampEnv
 from mixed_autonomy_env.config import RampConfig
 from mixed_autonomy_env.metrics import EpisodeMetrics
+from mixed_autonomy_env.scripted import ScriptedPolicy, drive_episode
 from mixed_autonomy_env.sim.state import Outcome
 
 D, P, X, C, T = (
@@ -21,10 +23,16 @@ D, P, X, C, T = (
 
 
 def report(
-    outcome, finished=(0, 0, 0), appeared=(0, 0, 0), accel=(0, 0, 0), energy=0.0
+    outcome,
+    finished=(0, 0, 0),
+    appeared=(0, 0, 0),
+    accel=(0, 0, 0),
+    energy=0.0,
+    started=(0, 0, 0),
 ):
     return SimpleNamespace(
         outcome=np.array(outcome),
+        lane_change_started=np.array(started, dtype=bool),
         finished=np.array(finished, dtype=bool),
         appeared=np.array(appeared, dtype=bool),
         accel=np.array(accel, dtype=float),
@@ -50,26 +58,24 @@ def test_metrics__hand_made_three_cav_episode():
     )
     metrics.appeared(np.array([True, True, False]), sim)
     steps = [
-        # outcome after the step, finished, appeared, accel
-        ((D, D, P), (0, 0, 0), (0, 0, 0), (-4.0, 0.0, 0.0)),  # t=1: CAV 0 brakes hard
-        (
-            (D, D, D),
-            (0, 0, 0),
-            (0, 0, 1),
-            (-4.0, -3.0, 0.0),
-        ),  # t=2: still braking; CAV 1 brakes
-        ((D, D, D), (0, 0, 0), (0, 0, 0), (0.0, 0.0, -5.0)),  # t=3
-        ((X, C, D), (1, 1, 0), (0, 0, 0), (-3.5, 0.0, 0.0)),  # t=4: exits, crashes
-        ((X, C, D), (0, 0, 0), (0, 0, 0), (0.0, 0.0, 0.0)),  # t=5
-        ((X, C, T), (0, 0, 1), (0, 0, 0), (0.0, 0.0, -3.0)),  # t=6: time limit
+        # outcome after the step, finished, appeared, accel, lane change started
+        ((D, D, P), (0, 0, 0), (0, 0, 0), (-4.0, 0.0, 0.0), (1, 0, 0)),  # t=1
+        ((D, D, D), (0, 0, 0), (0, 0, 1), (-4.0, -3.0, 0.0), (0, 0, 0)),  # t=2
+        ((D, D, D), (0, 0, 0), (0, 0, 0), (0.0, 0.0, -5.0), (1, 0, 0)),  # t=3
+        ((X, C, D), (1, 1, 0), (0, 0, 0), (-3.5, 0.0, 0.0), (0, 1, 0)),  # t=4
+        ((X, C, D), (0, 0, 0), (0, 0, 0), (0.0, 0.0, 0.0), (0, 0, 1)),  # t=5
+        ((X, C, T), (0, 0, 1), (0, 0, 0), (0.0, 0.0, -3.0), (0, 0, 0)),  # t=6
     ]
-    for t, (outcome, finished, appeared, accel) in enumerate(steps, start=1):
+    # t=1: CAV 0 brakes hard and changes lanes; t=2: CAV 0 still braking, CAV 1
+    # brakes, CAV 2 appears; t=4: CAV 0 exits, CAV 1 changes lanes and crashes;
+    # t=6: the time limit.
+    for t, (outcome, finished, appeared, accel, started) in enumerate(steps, 1):
         sim.appear_time[2] = 2.0 if t >= 2 else np.nan
         for i in np.flatnonzero(finished):
             sim.outcome_time[i] = float(t)
         metrics.step(
             sim,
-            report(outcome, finished, appeared, accel, energy=1.0e5),
+            report(outcome, finished, appeared, accel, 1.0e5, started),
             reward_l=np.array([1.0, 2.0, 4.0]),
             reward_f=np.array([0.5, 1.0, 2.0]),
         )
@@ -85,6 +91,8 @@ def test_metrics__hand_made_three_cav_episode():
     assert result["travel_time"] == pytest.approx(4.0)
     # Steps driven: CAV 0 and 1: t=1..4 (4), CAV 2: t=3..6 (4) -> 0.4 MJ each.
     assert result["energy"] == pytest.approx(0.4)
+    # Lane changes: CAV 0 at t=1 and t=3, CAV 1 at t=4, CAV 2 at t=5.
+    assert result["n_lane_changes"] == pytest.approx(4 / 3)
     # reward_F per step: 0.5, 1.0, 2.0; reward_L per decision (ceil(4/2) = 2 windows).
     assert result["reward_F"] == pytest.approx((0.5 + 1.0 + 2.0) / 3)
     assert result["reward_L"] == pytest.approx(
@@ -95,6 +103,7 @@ def test_metrics__hand_made_three_cav_episode():
     assert result["n_braking_exited"] == pytest.approx(2.0)
     assert result["travel_time_exited"] == pytest.approx(4.0)
     assert result["energy_exited"] == pytest.approx(0.4)
+    assert result["n_lane_changes_exited"] == pytest.approx(2.0)
 
 
 def test_metrics__no_cav_appeared_gives_nan_averages():
@@ -115,3 +124,17 @@ def test_metrics__reset_clears_the_sums():
     metrics.reset()
     assert metrics.summary()["n_appeared"] == 0
     assert not metrics.energy.any() and not metrics.n_steps.any()
+
+
+def test_metrics__lane_changes_add_up_to_the_simulators_counts():
+    """In the default traffic the per-trip counts are the simulator's own."""
+    env = MixedAutonomyRampEnv()
+    policy = ScriptedPolicy(env, "slow_lane")
+    result = drive_episode(policy, seed=3)
+    started = env.simulator.state.n_lane_changes[: env.cfg.n_cavs]
+    assert result["n_appeared"] == env.cfg.n_cavs
+    assert result["n_lane_changes"] * result["n_appeared"] == pytest.approx(
+        started.sum()
+    )
+    # the slow-lane driver merges and takes the exit: at least two per exit
+    assert result["n_exited"] > 0 and result["n_lane_changes_exited"] >= 2.0

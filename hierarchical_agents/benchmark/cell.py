@@ -36,9 +36,11 @@ The rule-based row (``profiles.RULE_BASED``) is not trained: its cell tests the
 scripted driver on the seed's test episodes and writes no model.
 
 Every file is written atomically, so an interrupted run leaves either the old
-or the new version. Rerunning a finished cell returns its ``result.json``;
-rerunning an unfinished one resumes from its last checkpoint; either only when
-the rerun asks for the settings the folder records (:func:`settings_conflict`).
+or the new version. Rerunning a finished cell returns its ``result.json``, or
+tests its model again when its test lacks a metric the env reports now
+(:func:`tested_by_older_version`); rerunning an unfinished one resumes from its
+last checkpoint; either only when the rerun asks for the settings the folder
+records (:func:`settings_conflict`).
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ from hierarchical_agents.registry import (
 from mixed_autonomy_env import MixedAutonomyRampEnv, make_config
 from mixed_autonomy_env.config import CONFIG_FIELDS_ADDED_LATER
 from mixed_autonomy_env.scripted import ScriptedPolicy
+from mixed_autonomy_env.wrappers.info import metric_names
 
 
 @dataclass(frozen=True)
@@ -169,6 +172,16 @@ REUSABLE_FILES = ("result.json", "checkpoint.zip", "model.zip", TEST_FILE)
 def has_results(folder: Path) -> bool:
     """Whether ``folder`` holds anything a rerun would reuse."""
     return any((folder / name).exists() for name in REUSABLE_FILES)
+
+
+def tested_by_older_version(spec: CellSpec) -> bool:
+    """Whether the cell's test file lacks a metric the env reports now."""
+    path = spec.folder / TEST_FILE
+    if not path.exists():
+        return False
+    with open(path, newline="") as f:
+        header = next(csv.reader(f), [])
+    return not set(metric_names(make_config(cell_env_config(spec)))) <= set(header)
 
 
 def cell_settings(spec: CellSpec) -> dict[str, Any]:
@@ -464,6 +477,8 @@ def run_cell(spec: CellSpec) -> CellResult:
         return CellResult(spec.algorithm, spec.seed, "failed", error=conflict)
     if has_results(folder) and not settings_match(spec):
         _record_new_test(spec)  # only TEST_ONLY_SETTINGS differ
+    elif result_file.exists() and tested_by_older_version(spec):
+        _record_new_test(spec)  # the env reports metrics its test lacks
     if result_file.exists():
         return CellResult(**read_json(result_file))
     folder.mkdir(parents=True, exist_ok=True)

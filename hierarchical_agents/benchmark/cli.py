@@ -30,6 +30,7 @@ from hierarchical_agents.benchmark.cell import (
     check_train_env,
     settings_conflict,
     settings_match,
+    tested_by_older_version,
 )
 from hierarchical_agents.benchmark.profiles import (
     ALL_ALGORITHMS,
@@ -250,8 +251,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
     """Run the benchmark; return the exit status.
 
     Returns:
-        0 when every cell finished, 1 when a cell failed, 2 when a cell folder
-        records other settings than asked (nothing is run then).
+        0 when every cell finished, 1 when a cell failed or the report
+        cannot be written (a cell tested by an older version), 2 when a cell
+        folder records other settings than asked (nothing is run then).
     """
     parser = build_parser(prog)
     args = parser.parse_args(argv)
@@ -269,7 +271,10 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
         return 2
     start = time.perf_counter()
     reused = sum(
-        (s.folder / "result.json").exists() and settings_match(s) for s in specs
+        (s.folder / "result.json").exists()
+        and settings_match(s)
+        and not tested_by_older_version(s)
+        for s in specs
     )
     print(
         f"{len(specs)} cells -> {out}"
@@ -302,7 +307,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
             "recorded with other settings",
             flush=True,
         )
-    files, not_drawn = write_report(matching, out)
+    try:
+        files, not_drawn = write_report(matching, out)
+    except ValueError as err:  # a cell tested by an older version
+        print(f"report not written: {err}", file=sys.stderr)
+        return 1
     print(Path(files["table_md"]).read_text())
     print(Path(files["outcomes_md"]).read_text())
     print(Path(files["stability_md"]).read_text())

@@ -6,18 +6,20 @@ algorithm. The columns:
 
 - ``p_success`` and the other outcome shares (crash, missed exit, timeout) of
   the M CAVs, so that a reader sees what the CAVs that did not exit did;
-- ``N_braking``, ``T_travel``, ``Energy``: trip metrics over the *exited* CAVs
-  only (per episode the mean over its exited CAVs; episodes without an exit do
-  not count). Over all CAVs a crash would look like a short, cheap trip and a
-  stall like a long one. ``trips`` is the number of exited trips they cover;
+- ``N_braking``, ``T_travel``, ``Energy`` and ``N_lane`` (lane changes per
+  trip, not in the paper: it tells a direct route from weaving): trip metrics
+  over the *exited* CAVs only (per episode the mean over its exited CAVs;
+  episodes without an exit do not count). Over all CAVs a crash would look
+  like a short, cheap trip and a stall like a long one. ``trips`` is the
+  number of exited trips they cover;
 - ``L-Reward``, ``F-Reward``: per decision and per step, over every CAV.
 
 An ``Imp. over PAH-DNN`` row follows each graph algorithm: the relative change
 of μ against PAH-DNN, signed so that positive is better (higher success and
-rewards, fewer crashes, brakings, shorter travel, less energy). The best μ of a
-column is in bold and the second best underlined, as in the paper, with
-competition ranking: equal values share a rank, and two best values leave no
-second. The rule-based reference row (not learned) is shown, not ranked.
+rewards, fewer crashes, brakings and lane changes, shorter travel, less
+energy). The best μ of a column is in bold and the second best underlined, as
+in the paper, with competition ranking: equal values share a rank, and two best
+values leave no second. The rule-based reference row (not learned) is shown, not ranked.
 """
 
 from __future__ import annotations
@@ -38,7 +40,12 @@ BASELINE = "PAH-DNN"
 
 OUTCOME_METRICS = OUTCOMES
 """Shares of the M CAVs per outcome; only ``success_rate`` gets a σ column."""
-TRIP_METRICS = ("n_braking_exited", "travel_time_exited", "energy_exited")
+TRIP_METRICS = (
+    "n_braking_exited",
+    "travel_time_exited",
+    "energy_exited",
+    "n_lane_changes_exited",
+)
 """Trip metrics over the exited CAVs."""
 REWARD_METRICS = ("reward_L", "reward_F")
 TABLE_METRICS = OUTCOME_METRICS + TRIP_METRICS + REWARD_METRICS
@@ -53,6 +60,7 @@ HIGHER_IS_BETTER = {
     "n_braking_exited": False,
     "travel_time_exited": False,
     "energy_exited": False,
+    "n_lane_changes_exited": False,  # f3 charges each change (comfort)
     "reward_L": True,
     "reward_F": True,
 }
@@ -65,6 +73,7 @@ HEADERS = {
     "n_braking_exited": "N_braking",
     "travel_time_exited": "T_travel [s]",
     "energy_exited": "Energy [MJ]",
+    "n_lane_changes_exited": "N_lane",
     "reward_L": "L-Reward",
     "reward_F": "F-Reward",
 }
@@ -93,7 +102,7 @@ def table_rows(
 
     Raises:
         ValueError: If a row lacks a metric (a cell tested by an older
-            version, before the trip metrics over exited CAVs existed).
+            version, before one of the table's metrics existed).
     """
     rows = []
     for algorithm, episode_rows in episodes.items():
@@ -103,8 +112,8 @@ def table_rows(
         if missing:
             raise ValueError(
                 f"{algorithm}: test episodes lack {missing} (tested by an older "
-                "version); delete the cell's result.json and test_episodes.csv "
-                "and rerun to test its model again"
+                "version); rerun the benchmark with that algorithm and seed to "
+                "test its model again (it is not retrained)"
             )
         row: dict = {
             "algorithm": algorithm,
@@ -247,10 +256,11 @@ def to_markdown(rows: Sequence[Mapping]) -> str:
                     cells.append("")
             lines.append("| " + " | ".join(cells) + " |")
     legend = (
-        "\nμ, σ over test episodes (all seeds). N_braking, T_travel, Energy: over "
-        "the exited CAVs only (per episode the mean over its exits; `trips` = "
-        "exited CAV trips); L-/F-Reward over every CAV. Imp.: relative change "
-        f"of μ against {BASELINE}, positive = better.\n"
+        "\nμ, σ over test episodes (all seeds). N_braking, T_travel, Energy, "
+        "N_lane (lane changes per trip, not in the paper): over the exited CAVs "
+        "only (per episode the mean over its exits; `trips` = exited CAV trips); "
+        "L-/F-Reward over every CAV. Imp.: relative change of μ against "
+        f"{BASELINE}, positive = better.\n"
     )
     return "\n".join(lines) + "\n" + legend
 
