@@ -227,18 +227,17 @@ def test_cell_tested_by_an_older_version__report_refused_until_tested_again(
 ):
     import shutil
 
+    from hierarchical_agents.benchmark.cell import read_csv, write_csv
+
     out, _ = first_run
     copy = tmp_path / "copy"
     shutil.copytree(out / "cells" / "PAH-DNN", copy / "cells" / "PAH-DNN")
     cell = copy / "cells" / "PAH-DNN" / "seed_0"
     trained = {n: (cell / n).read_bytes() for n in ("model.zip", "train_episodes.csv")}
-    with open(cell / "test_episodes.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    with open(cell / "test_episodes.csv", "w", newline="") as f:
-        names = [k for k in rows[0] if k != "n_lane_changes_exited"]
-        writer = csv.DictWriter(f, names, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
+    tests = read_csv(cell / "test_episodes.csv")
+    for row in tests:
+        del row["n_lane_changes_exited"]
+    write_csv(cell / "test_episodes.csv", tests)
     # a report that includes the cell without testing it is refused
     proc = _run(copy, "--algos", "Rule-based")
     assert proc.returncode == 1

@@ -41,6 +41,7 @@ from hierarchical_agents.benchmark.profiles import (
     get_profile,
 )
 from hierarchical_agents.benchmark.report import write_report
+from hierarchical_agents.benchmark.table import OutdatedTestError
 from hierarchical_agents.cli import HelpFormatter
 from hierarchical_agents.overrides import (
     env_overrides,
@@ -309,7 +310,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
         )
     try:
         files, not_drawn = write_report(matching, out)
-    except ValueError as err:  # a cell tested by an older version
+    except OutdatedTestError as err:
         print(f"report not written: {err}", file=sys.stderr)
         return 1
     print(Path(files["table_md"]).read_text())

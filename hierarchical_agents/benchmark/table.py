@@ -84,6 +84,10 @@ WITH_STD = ("success_rate", *TRIP_METRICS, *REWARD_METRICS)
 IMPROVED_ALGORITHMS = ("PAH-GCN", "PAH-GAT", "PAH-MLGCN", "PAH-MLGAT")
 
 
+class OutdatedTestError(ValueError):
+    """Test episodes lack a metric of the table (tested by an older version)."""
+
+
 def table_rows(
     episodes: Mapping[str, Sequence[Mapping[str, float]]],
 ) -> list[dict]:
@@ -101,7 +105,7 @@ def table_rows(
         it.
 
     Raises:
-        ValueError: If a row lacks a metric (a cell tested by an older
+        OutdatedTestError: If a row lacks a metric (a cell tested by an older
             version, before one of the table's metrics existed).
     """
     rows = []
@@ -110,7 +114,7 @@ def table_rows(
             continue
         missing = sorted({*TABLE_METRICS, "n_exited"} - set(episode_rows[0]))
         if missing:
-            raise ValueError(
+            raise OutdatedTestError(
                 f"{algorithm}: test episodes lack {missing} (tested by an older "
                 "version); rerun the benchmark with that algorithm and seed to "
                 "test its model again (it is not retrained)"
