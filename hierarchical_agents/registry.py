@@ -51,6 +51,34 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
 }
 
 
+EXTRACTORS: dict[str, type[BaseFeaturesExtractor]] = {
+    cls.__name__: cls
+    for cls in (MLPExtractor, GCNExtractor, MGATExtractor, MLMGATExtractor)
+}
+"""The extractors a PAH row may be given by name, for ablations such as
+``--set PAH-MLGAT:features_extractor_class=MGATExtractor`` (MGAT's attention on
+the multilevel graph); a name is what a cell's ``settings.json`` records."""
+
+
+def extractor_class(
+    value: str | type[BaseFeaturesExtractor],
+) -> type[BaseFeaturesExtractor]:
+    """The extractor class ``value`` names (a class is returned as it is).
+
+    Raises:
+        ValueError: for a name not in ``EXTRACTORS`` (the message lists them).
+    """
+    if not isinstance(value, str):
+        return value
+    try:
+        return EXTRACTORS[value]
+    except KeyError:
+        raise ValueError(
+            f"unknown features_extractor_class {value!r}; valid names: "
+            f"{list(EXTRACTORS)}"
+        ) from None
+
+
 def algorithm_spec(name: str) -> AlgorithmSpec:
     """Table II row of ``name``.
 
@@ -91,7 +119,8 @@ def resolved_overrides(name: str, overrides: Mapping[str, Any]) -> dict[str, Any
 
     Raises:
         ValueError: for an unknown name, an argument the algorithm's class does
-            not take (e.g. ``lane`` for D3QN) or an unknown hyperparameter key.
+            not take (e.g. ``lane`` for D3QN), an unknown hyperparameter key
+            or an unknown extractor name.
     """
     algorithm_class = algorithm_spec(name).algorithm_class
     unknown = sorted(set(overrides) - constructor_arguments(algorithm_class))
@@ -100,6 +129,8 @@ def resolved_overrides(name: str, overrides: Mapping[str, Any]) -> dict[str, Any
             f"{name} ({algorithm_class.__name__}) takes no argument {unknown}; "
             f"its hyperparameter groups: {sorted(algorithm_class.HYPERPARAMS)}"
         )
+    if "features_extractor_class" in overrides:
+        extractor_class(overrides["features_extractor_class"])
     groups = algorithm_class.HYPERPARAMS
     resolved = dict(overrides)
     for group, params_class in groups.items():
@@ -124,11 +155,12 @@ def make_algorithm(
         seed: seed of the algorithm (and its env resets).
         env_config: extra env config, used only when ``env`` is None.
         **overrides: constructor arguments, e.g. ``lane={"learning_rate": 1e-3}``,
-            ``follow={...}`` (PAH), ``dqn={...}`` (D3QN), ``verbose=1``.
+            ``follow={...}`` (PAH), ``dqn={...}`` (D3QN), ``verbose=1``;
+            ``features_extractor_class`` (PAH) may be a name of ``EXTRACTORS``.
 
     Raises:
-        ValueError: for an unknown name, or an env whose graph mode differs
-            from the one the algorithm needs.
+        ValueError: for an unknown name or extractor name, or an env whose
+            graph mode differs from the one the algorithm needs.
     """
     spec = algorithm_spec(name)
     if env is None:
@@ -141,7 +173,9 @@ def make_algorithm(
                 f"build it with config=algorithm_env_config({name!r})"
             )
     if spec.algorithm_class is PAH:
-        overrides.setdefault("features_extractor_class", spec.extractor)
+        overrides["features_extractor_class"] = extractor_class(
+            overrides.get("features_extractor_class", spec.extractor)
+        )
     return spec.algorithm_class(env, seed=seed, **overrides)
 
 

@@ -457,6 +457,9 @@ def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):
     proc = _run(tmp_path, "--set", "PAH-DNN:follow.bootstrap_at_trip_end=false")
     assert proc.returncode == 2
     assert "bootstrap_at_trip_end='false': expected bool" in proc.stderr
+    proc = _run(tmp_path, "--set", "PAH-MLGAT:features_extractor_class=GAT")
+    assert proc.returncode == 2
+    assert "unknown features_extractor_class 'GAT'" in proc.stderr
     assert not (tmp_path / "cells").exists()
 
 
