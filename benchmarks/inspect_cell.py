@@ -20,8 +20,10 @@ Replays the first ``--episodes`` greedy test episodes of one benchmark cell
    one, how often the greedy command is one the road ignores there (the env
    runs "keep"), how often a lane mask would turn that decision into a
    change (the best allowed command is not "keep"), how often the model
-   takes a change among the decisions where the road allows it, and how far
-   an ignored command moves F's acceleration through its a_L feature::
+   takes a change among the decisions where the road allows it, how far
+   an ignored command moves F's acceleration through its a_L feature, and how
+   often the neighbours decide the command (it differs from the one the model
+   gives with its L graph cut to self-loops)::
 
     python benchmarks/inspect_cell.py results/quick/cells/PAH-MLGAT/seed_3 \\
         --episodes 4 --x-from 400 --x-to 900
@@ -128,8 +130,9 @@ def print_q_values(
     print(
         f"\n| lane | x [m] | n | {q_heads} | right − keep | greedy {shares} "
         "| greedy ignored | masked: a change | left / right taken where allowed "
-        "| F's |Δa| on ignored [m/s²] |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| F's mean abs(Δa) on ignored [m/s²] | decided by the edges |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "| --- |"
     )
     for r in rows:
         q = " | ".join(f"{r[f'q_{c}']:.2f}" for c in LANE_COMMANDS)
@@ -139,7 +142,8 @@ def print_q_values(
             f"| {r['right_minus_keep']:+.2f} | {share} | {r['share_ignored']:.2f} "
             f"| {r['share_masked_change']:.2f} "
             f"| {_number(r['taken_left'])} / {_number(r['taken_right'])} "
-            f"| {_number(r['accel_shift_ignored'])} |"
+            f"| {_number(r['accel_shift_ignored'])} "
+            f"| {r['share_decided_by_edges']:.2f} |"
         )
 
 

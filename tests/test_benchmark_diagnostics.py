@@ -24,6 +24,7 @@ from hierarchical_agents.benchmark.diagnostics import (
     q_values_by_position,
     replay,
     replay_cell,
+    without_lane_edges,
 )
 from hierarchical_agents.evaluation import TEST_SEED_BASE
 from hierarchical_agents.registry import algorithm_env_config, make_algorithm
@@ -148,6 +149,8 @@ def test_replay__records_every_lane_decision_with_ls_q_values(cell):
     assert any(not d.allowed.all() for d in record.decisions)
     assert [d.command for d in record.decisions] == commands
     assert all(d.follow_accel_shift == 0.0 for d in record.decisions if d.command == 1)
+    # the DNN reads no adjacency: cutting the L graph's edges changes nothing
+    assert all(d.command_without_edges == d.command for d in record.decisions)
     assert {t.uid: t.command_kappa for t in record.trips} == last_kappa
 
 
@@ -302,22 +305,25 @@ def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin()
     every, no_left, no_right = (
         np.array(a, dtype=bool) for a in ([1, 1, 1], [0, 1, 1], [1, 1, 0])
     )
-    decisions = [  # (x, lane, Q, allowed, command given, F's shift [m/s²])
-        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0]), no_left, 1, 0.0),
+    decisions = [  # (x, lane, Q, allowed, command given, F's shift [m/s²],
+        # command given without the L graph's edges)
+        LaneDecision(410.0, 2, np.array([1.0, 3.0, 2.0]), no_left, 1, 0.0, 1),
         # greedy "right" is ignored; among the allowed, "left" beats "keep"
-        LaneDecision(449.0, 2, np.array([3.0, -1.0, 4.0]), no_right, 2, -1.5),
-        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every, 1, 0.0),
+        LaneDecision(449.0, 2, np.array([3.0, -1.0, 4.0]), no_right, 2, -1.5, 1),
+        LaneDecision(455.0, 2, np.array([0.0, 5.0, 1.0]), every, 1, 0.0, 1),
         # greedy "left" is ignored; among the allowed, "keep" beats "right"
-        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left, 0, np.nan),
+        LaneDecision(420.0, 1, np.array([2.0, 1.0, 0.0]), no_left, 0, np.nan, 0),
         # a masked model: it gives the best allowed command, "keep", not "right"
-        LaneDecision(310.0, 0, np.array([0.0, 1.0, 5.0]), no_right, 1, 0.0),
+        LaneDecision(310.0, 0, np.array([0.0, 1.0, 5.0]), no_right, 1, 0.0, 1),
         # both changes allowed: one "right", one "left"
-        LaneDecision(320.0, 1, np.array([0.0, 1.0, 2.0]), every, 2, 0.5),
-        LaneDecision(330.0, 1, np.array([3.0, 1.0, 0.0]), every, 0, 0.5),
+        LaneDecision(320.0, 1, np.array([0.0, 1.0, 2.0]), every, 2, 0.5, 1),
+        LaneDecision(330.0, 1, np.array([3.0, 1.0, 0.0]), every, 0, 0.5, 2),
     ]
     rows = q_values_by_position(decisions, bin_width=50.0)
     masked, both = rows.pop(0), rows.pop(0)
     assert (both["lane"], both["taken_left"], both["taken_right"]) == (1, 0.5, 0.5)
+    assert both["share_decided_by_edges"] == 1.0  # both differ without the edges
+    assert masked["share_decided_by_edges"] == 0.0
     assert masked["taken_left"] == 0.0 and np.isnan(masked["taken_right"])
     assert [(r["lane"], r["x_from"], r["n"]) for r in rows] == [
         (1, 400.0, 1),
@@ -335,6 +341,7 @@ def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin()
     assert rows[0]["share_left"] == 1.0
     assert (rows[0]["share_ignored"], rows[0]["share_masked_change"]) == (1.0, 0.0)
     assert rows[2]["share_ignored"] == rows[2]["share_masked_change"] == 0.0
+    assert [r["share_decided_by_edges"] for r in rows] == [0.0, 0.5, 0.0]
     # "left" is allowed at 449 m only (given "right"), "right" at 410 m (given "keep")
     assert (lane2["taken_left"], lane2["taken_right"]) == (0.0, 0.0)
     assert np.isnan(rows[0]["taken_left"]) and rows[0]["taken_right"] == 0.0
@@ -343,3 +350,25 @@ def test_q_values_by_position__means_and_given_command_shares_per_lane_and_bin()
     assert np.isnan(rows[2]["accel_shift_ignored"])  # no ignored command
     with pytest.raises(ValueError, match="bin_width"):
         q_values_by_position(decisions, bin_width=0.0)
+
+
+def test_without_lane_edges__leaves_each_present_node_its_self_loop_only():
+    env = MixedAutonomyRampEnv(config={**SHORT, **algorithm_env_config("PAH-MLGAT")})
+    obs, _ = env.reset(seed=3)
+    m = env.cfg.n_cavs
+    keep = {"lane": np.ones(m, dtype=np.int64), "accel": np.zeros(m, np.float32)}
+    for _ in range(100):  # until a CAV has a neighbour
+        if (obs["adj_L"] * (1 - np.eye(len(obs["adj_L"])))).any():
+            break
+        obs, *_ = env.step(keep)
+    else:
+        pytest.fail("no CAV met a neighbour in 10 s")
+    before = {k: v.copy() for k, v in obs.items()}
+    cut = without_lane_edges(obs)
+    present = obs["node_mask"].astype(bool)
+    np.testing.assert_array_equal(cut["adj_L"], np.diag(present).astype(np.float32))
+    assert cut["adj_L"].dtype == obs["adj_L"].dtype
+    for key, value in before.items():  # the observation itself is unchanged
+        np.testing.assert_array_equal(obs[key], value)
+        if key != "adj_L":
+            np.testing.assert_array_equal(cut[key], value)

@@ -24,7 +24,11 @@ shares leave out:
   lets run there and how far the command given moves F's acceleration through
   its a_L feature: :func:`q_values_by_position` averages them over position
   bins, which shows where L starts to prefer moving toward the off-ramp, and
-  how much of its "keep" it gives as a command the road ignores.
+  how much of its "keep" it gives as a command the road ignores;
+- with it, the command L would give if its graph had no edges but the
+  self-loops (:func:`without_lane_edges`: every CAV sees its own features
+  only): how often the neighbours decide a lane command (never for an
+  extractor that ignores the adjacency, such as the DNN).
 
 ``benchmarks/inspect_cell.py`` prints them as tables.
 """
@@ -125,6 +129,9 @@ class LaneDecision:
             in its a_L feature minus with "keep" there (0 for "keep"; NaN
             where F reads no a_L): how much the command steers F, whether or
             not the road runs it.
+        command_without_edges: The command the model gives on the same
+            observation with its L graph cut to self-loops
+            (:func:`without_lane_edges`).
     """
 
     x: float
@@ -133,6 +140,7 @@ class LaneDecision:
     allowed: np.ndarray
     command: int
     follow_accel_shift: float
+    command_without_edges: int
 
 
 @dataclass
@@ -182,8 +190,22 @@ def replay(
                 action_masks=info["lane_action_mask"],
             )
             if isinstance(model, PAH) and deciding.any():
+                alone, _ = model.predict(
+                    without_lane_edges(obs),
+                    None,
+                    deterministic=True,
+                    lane_decision=info["lane_decision"],
+                    action_masks=info["lane_action_mask"],
+                )
                 _record_decisions(
-                    record, model, sim, obs, info, action["lane"], deciding
+                    record,
+                    model,
+                    sim,
+                    obs,
+                    info,
+                    deciding,
+                    action["lane"],
+                    alone["lane"],
                 )
             for trip in open_trips.values():
                 if trip.command_age is not None:
@@ -211,16 +233,24 @@ def replay(
     return record
 
 
+def without_lane_edges(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``obs`` with an L adjacency of self-loops only (every present node's)."""
+    cut = dict(obs)
+    cut["adj_L"] = np.diag(obs["node_mask"]).astype(obs["adj_L"].dtype)
+    return cut
+
+
 def _record_decisions(
     record: Replay,
     model: PAH,
     sim: Any,
     obs: dict[str, np.ndarray],
     info: dict[str, Any],
-    command: np.ndarray,
     deciding: np.ndarray,
+    command: np.ndarray,
+    command_without_edges: np.ndarray,
 ) -> None:
-    """Add one step's lane decisions: Q-values, mask, command and F's shift."""
+    """Add one step's lane decisions: Q-values, mask, commands and F's shift."""
     q = model.lane_agent.q_values(model.obs_tensor(obs, "L"))
     allowed = np.asarray(info["lane_action_mask"], dtype=bool)
     shift = _follow_accel_shifts(model, obs, command, deciding)
@@ -233,6 +263,7 @@ def _record_decisions(
                 allowed[i],
                 int(command[i]),
                 float(shift[i]),
+                int(command_without_edges[i]),
             )
         )
 
@@ -310,7 +341,8 @@ def q_values_by_position(
         and ``accel_shift_ignored``, the mean |``follow_accel_shift``| [m/s²] over
         the decisions whose given command the road ignored (NaN if none, or F
         reads no a_L): how far such a command, a "keep" on the road, moves F's
-        acceleration.
+        acceleration, and ``share_decided_by_edges``, how often the command
+        differs from ``command_without_edges`` (the neighbours decided it).
     """
     if bin_width <= 0:
         raise ValueError(f"bin_width must be > 0 [m], got {bin_width}")
@@ -354,6 +386,9 @@ def q_values_by_position(
                 **{f"taken_{c}": v for c, v in taken.items()},
                 "accel_shift_ignored": (
                     float(shifts_ignored.mean()) if shifts_ignored.size else np.nan
+                ),
+                "share_decided_by_edges": float(
+                    np.mean([d.command != d.command_without_edges for d in group])
                 ),
             }
         )
