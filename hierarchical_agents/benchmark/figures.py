@@ -102,7 +102,8 @@ def training_curves(
             )
             mean, std = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
             episodes = np.arange(1, length + 1)
-            (line,) = ax.plot(episodes, mean, label=f"{algorithm} ({len(runs)} seeds)")
+            n_seeds = f"{len(runs)} seed" + ("" if len(runs) == 1 else "s")
+            (line,) = ax.plot(episodes, mean, label=f"{algorithm} ({n_seeds})")
             ax.fill_between(
                 episodes, mean - std, mean + std, alpha=0.2, color=line.get_color()
             )
