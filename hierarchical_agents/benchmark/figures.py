@@ -27,6 +27,8 @@ from matplotlib.lines import Line2D  # noqa: E402
 from mixed_autonomy_env.config import RampConfig  # noqa: E402
 from mixed_autonomy_env.sim.state import Outcome  # noqa: E402
 
+from .outcomes import seed_count  # noqa: E402
+
 TRAJECTORY_ALGORITHMS = ("PAH-MLGAT", "PAH-GAT", "PAH-DNN")
 """Algorithms of the trajectory figures (the paper's Fig. 10)."""
 CAV_COLOURS = {"PAH-MLGAT": "tab:blue", "PAH-GAT": "tab:orange", "PAH-DNN": "tab:green"}
@@ -102,8 +104,8 @@ def training_curves(
             )
             mean, std = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
             episodes = np.arange(1, length + 1)
-            n_seeds = f"{len(runs)} seed" + ("" if len(runs) == 1 else "s")
-            (line,) = ax.plot(episodes, mean, label=f"{algorithm} ({n_seeds})")
+            label = f"{algorithm} ({seed_count(len(runs))})"
+            (line,) = ax.plot(episodes, mean, label=label)
             ax.fill_between(
                 episodes, mean - std, mean + std, alpha=0.2, color=line.get_color()
             )

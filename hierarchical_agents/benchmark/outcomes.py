@@ -135,6 +135,11 @@ def _paired(row: Mapping, reference: Mapping) -> dict | None:
     }
 
 
+def seed_count(n: int) -> str:
+    """``"1 seed"``, ``"3 seeds"``: a number of seeds for a label or a cell."""
+    return f"{n} seed" + ("" if n == 1 else "s")
+
+
 def _versus(paired: Mapping | None) -> str:
     """``mean ± CI (n seeds)`` of a paired difference [points], or ``–``."""
     if paired is None:
@@ -143,7 +148,7 @@ def _versus(paired: Mapping | None) -> str:
     text = f"{100 * paired['mean']:+.1f}"
     if np.isfinite(paired["ci95"]):
         text += f" ± {100 * paired['ci95']:.1f}"
-    return text + f" ({n} seed{'s' if n > 1 else ''})"
+    return text + f" ({seed_count(n)})"
 
 
 def _selected(row: Mapping) -> str:
