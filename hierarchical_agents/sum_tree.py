@@ -52,9 +52,13 @@ class SumTree:
         if node.size == 0:
             return
         self.tree[node] = values.ravel()
+        # Repeated parents are left in: they get the same sum, and dropping
+        # them (np.unique, a sort per level) costs more than the writes for
+        # the few items of an add or a batch.
         while node[0] > 1:  # every leaf sits at the same depth
-            node = np.unique(node // 2)
-            self.tree[node] = self.tree[2 * node] + self.tree[2 * node + 1]
+            node >>= 1
+            left = 2 * node
+            self.tree[node] = self.tree[left] + self.tree[left + 1]
 
     def find(self, mass: np.ndarray) -> np.ndarray:
         """Items whose cumulative-priority interval holds each ``mass``.

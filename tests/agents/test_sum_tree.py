@@ -36,3 +36,16 @@ def test_sum_tree__bad_priorities_and_capacity_raise(bad: float) -> None:
         SumTree(4).set(np.array([0]), bad)
     with pytest.raises(ValueError, match="capacity"):
         SumTree(0)
+
+
+def test_sum_tree__every_inner_node_is_the_sum_of_its_children_after_batches() -> None:
+    rng = np.random.default_rng(0)
+    tree = SumTree(300)  # 512 leaves, 9 levels
+    for _ in range(200):
+        items = rng.integers(0, 300, rng.integers(1, 80))  # repeats included
+        tree.set(items, rng.random(items.size))
+    inner = np.arange(1, tree._leaves)
+    np.testing.assert_array_equal(
+        tree.tree[inner], tree.tree[2 * inner] + tree.tree[2 * inner + 1]
+    )
+    assert tree.tree[tree._leaves + 300 :].sum() == 0.0  # padding leaves stay 0
