@@ -443,23 +443,31 @@ def test_settings_conflict__none_for_an_env_field_added_later(tmp_path):
     assert "route_feature_scale" in conflict
 
 
-def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path):
+def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path, capsys):
+    # The script's exit status once; the other refusals through ``main`` in
+    # this process, which saves a Python start (≈ 7 s with torch) each.
     proc = _run(tmp_path, "--set", "PAH-DNN:lane.bufer_size=5")
     assert proc.returncode == 2
     assert "unknown DQNHyperparams keys ['bufer_size']" in proc.stderr
-    proc = _run(tmp_path, "--set", "lane.buffer_size=5")  # D3QN's group is dqn
-    assert proc.returncode == 2
-    assert "D3QN (D3QN) takes no argument ['lane']" in proc.stderr
-    proc = _run(tmp_path, "--set", "D3QN:dqn.batch_size=0")  # a value out of range
-    assert proc.returncode == 2
-    assert "DQNHyperparams.batch_size must be >= 1, got 0" in proc.stderr
-    # Not a Python literal, so a string, and a truthy one: refused by type.
-    proc = _run(tmp_path, "--set", "PAH-DNN:follow.bootstrap_at_trip_end=false")
-    assert proc.returncode == 2
-    assert "bootstrap_at_trip_end='false': expected bool" in proc.stderr
-    proc = _run(tmp_path, "--set", "PAH-MLGAT:features_extractor_class=GAT")
-    assert proc.returncode == 2
-    assert "unknown features_extractor_class 'GAT'" in proc.stderr
+    from hierarchical_agents.benchmark import main
+
+    for setting, message in [
+        ("lane.buffer_size=5", "D3QN (D3QN) takes no argument ['lane']"),  # dqn.
+        ("D3QN:dqn.batch_size=0", "DQNHyperparams.batch_size must be >= 1, got 0"),
+        # Not a Python literal, so a string, and a truthy one: refused by type.
+        (
+            "PAH-DNN:follow.bootstrap_at_trip_end=false",
+            "bootstrap_at_trip_end='false': expected bool",
+        ),
+        (
+            "PAH-MLGAT:features_extractor_class=GAT",
+            "unknown features_extractor_class 'GAT'",
+        ),
+    ]:
+        with pytest.raises(SystemExit) as exit_info:
+            main([*TINY, "--out", str(tmp_path), "--set", setting])
+        assert exit_info.value.code == 2, setting
+        assert message in capsys.readouterr().err, setting
     assert not (tmp_path / "cells").exists()
 
 
