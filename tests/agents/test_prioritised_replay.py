@@ -99,6 +99,10 @@ def test_pah__priority_after_exploration_draws_uniformly_until_the_schedules_end
     kwargs = fast_pah_kwargs()
     for group in ("lane", "follow"):
         kwargs[group].update(priority_exponent=0.6, priority_after_exploration=True)
+    # Short schedules, so that 400 env steps draw on both sides of their ends:
+    # L from L step 20 (env step 100) past 40, F from env step 100 past 200.
+    kwargs["lane"]["exploration_steps"] = 40
+    kwargs["follow"]["noise_steps"] = 200
     model = ha.make_algorithm("PAH-MLGAT", FakeRampEnv(), seed=0, **kwargs)
     draws: list[tuple[str, int, bool]] = []
     for name in ("lane_buffer", "follow_buffer"):
@@ -111,7 +115,7 @@ def test_pah__priority_after_exploration_draws_uniformly_until_the_schedules_end
             return _sample(*args, **kw)
 
         monkeypatch.setattr(buffer, "sample", recorded)
-    model.learn(1800, progress_bar=False)
+    model.learn(400, progress_bar=False)
     ends = {
         "lane_buffer": model.lane_params.exploration_steps,
         "follow_buffer": model.follow_params.noise_steps,
