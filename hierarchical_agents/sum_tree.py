@@ -72,11 +72,12 @@ class SumTree:
         node = np.ones(np.shape(mass), dtype=np.int64)
         mass = np.asarray(mass, dtype=np.float64).copy()
         while node[0] < self._leaves:
-            left = self.tree[2 * node]
-            right = self.tree[2 * node + 1]
+            child = 2 * node
+            left = self.tree[child]
+            right = self.tree[child + 1]
             # Rounding can leave ``mass`` at or past a subtree's sum: never
             # step into a subtree whose sum is 0.
             go_right = (right > 0) & ((mass >= left) | (left <= 0))
             mass = np.where(go_right, mass - left, mass)
-            node = 2 * node + go_right
+            node = child + go_right
         return node - self._leaves
