@@ -37,15 +37,17 @@ TINY = [
 ]
 
 
+def _argv(out: Path, *extra: str) -> list[str]:
+    """The benchmark's arguments at the tiny budget, writing to ``out``."""
+    return [*TINY, "--out", str(out), *extra]
+
+
 def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [
             sys.executable,
             str(ROOT / "benchmarks" / "run_baselines.py"),
-            *TINY,
-            "--out",
-            str(out),
-            *extra,
+            *_argv(out, *extra),
         ],
         capture_output=True,
         text=True,
@@ -465,7 +467,7 @@ def test_unknown_hyperparameter__is_refused_before_anything_runs(tmp_path, capsy
         ),
     ]:
         with pytest.raises(SystemExit) as exit_info:
-            main([*TINY, "--out", str(tmp_path), "--set", setting])
+            main(_argv(tmp_path, "--set", setting))
         assert exit_info.value.code == 2, setting
         assert message in capsys.readouterr().err, setting
     assert not (tmp_path / "cells").exists()
