@@ -9,6 +9,15 @@ and the same pooled over every paired cell::
     python benchmarks/compare_runs.py results/quick results/quick_masked
     python benchmarks/compare_runs.py results/quick results/quick_masked \\
         --algos PAH-MLGAT PAH-GAT
+
+With ``--base-algo``, every row of the variant run is paired with that one row
+of the base run instead: the rows against each other, from one folder or
+from runs made apart::
+
+    python benchmarks/compare_runs.py results/paper_dnn results/paper_mlgat \\
+        --base-algo PAH-DNN
+    python benchmarks/compare_runs.py results/quick results/quick \\
+        --base-algo Rule-based
 """
 
 from __future__ import annotations
@@ -25,8 +34,18 @@ def main() -> None:
     parser.add_argument(
         "--algos", nargs="+", help="algorithms to compare (default: all in both)"
     )
+    parser.add_argument(
+        "--base-algo",
+        metavar="ALGO",
+        help="pair every variant row with this row of the base run (default: "
+        "each row with the same row)",
+    )
     args = parser.parse_args()
-    rows = compare_runs(read_run(args.base), read_run(args.variant), args.algos)
+    try:
+        base, variant = read_run(args.base), read_run(args.variant)
+        rows = compare_runs(base, variant, args.algos, args.base_algo)
+    except ValueError as error:
+        parser.error(str(error))
     print(to_markdown(rows, args.base, args.variant), end="")
 
 

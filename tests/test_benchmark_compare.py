@@ -181,3 +181,65 @@ def test_compare_runs__lists_the_rows_in_table_ivs_order(tmp_path):
     ]
     asked = compare_runs(read_run(base), read_run(variant), ["PAH-MLGAT", "PAH-GCN"])
     assert [r["algorithm"] for r in asked] == ["PAH-MLGAT", "PAH-GCN"]
+
+
+def test_compare_runs__pairs_each_row_with_the_base_algorithm(tmp_path):
+    base, variant = tmp_path / "dnn", tmp_path / "graphs"
+    for seed, exit_share in enumerate([0.9, 0.5, 1.0]):
+        record = settings(seed)
+        record["settings"]["algorithm"] = "PAH-DNN"
+        write_cell(base, "PAH-DNN", seed, [exit_share], record)
+    for seed, (mlgat, gat) in enumerate([(1.0, 0.8), (0.75, 0.5)]):
+        write_cell(variant, "PAH-MLGAT", seed, [mlgat])
+        write_cell(variant, "PAH-GAT", seed, [gat])
+    write_cell(variant, "PAH-DNN", 0, [0.0])
+    runs = read_run(base), read_run(variant)
+    rows = compare_runs(*runs, base_algorithm="PAH-DNN")
+    # The variant's rows but PAH-DNN itself, in Table IV's order, each on the
+    # seeds it shares with the base row.
+    assert [(r["algorithm"], r["base_algorithm"]) for r in rows] == [
+        ("PAH-GAT", "PAH-DNN"),
+        ("PAH-MLGAT", "PAH-DNN"),
+    ]
+    gat, mlgat = rows
+    assert mlgat["seeds"] == [0, 1]
+    assert mlgat["diff_per_seed"] == pytest.approx([0.1, 0.25])
+    assert gat["diff_per_seed"] == pytest.approx([-0.1, 0.0])
+    assert mlgat["base"][1]["success_rate"] == pytest.approx(0.5)
+    assert mlgat["differences"] == {"algorithm": ("PAH-DNN", "PAH-MLGAT")}
+    (dnn,) = compare_runs(*runs, ["PAH-DNN"], base_algorithm="PAH-DNN")
+    assert dnn["diff_per_seed"] == pytest.approx([-0.9])  # asked for: kept
+    text = to_markdown(rows, "dnn", "graphs")
+    assert "| PAH-MLGAT vs base PAH-DNN | 0: 90.0 / 10.0 / 0.0 / 0.0;" in text
+    # (the helper records PAH-MLGAT as the algorithm of PAH-GAT's cells too)
+    assert (
+        "- `algorithm`: 'PAH-DNN' → 'PAH-MLGAT' "
+        "(PAH-GAT vs base PAH-DNN, PAH-MLGAT vs base PAH-DNN)\n"
+    ) in text
+    with pytest.raises(ValueError, match="PAH-GCN has no finished cell in .*dnn"):
+        compare_runs(*runs, base_algorithm="PAH-GCN")
+    with pytest.raises(ValueError, match="PAH-GCN has no finished cell in .*graphs"):
+        compare_runs(*runs, ["PAH-GCN"], base_algorithm="PAH-DNN")
+
+
+def test_compare_runs_script__base_algo_and_refusals(tmp_path):
+    for seed in (0, 1):
+        write_cell(tmp_path, "Rule-based", seed, [1.0])
+        write_cell(tmp_path, "PAH-MLGAT", seed, [0.5])
+
+    def script(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, "benchmarks/compare_runs.py", *args],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+
+    done = script(str(tmp_path), str(tmp_path), "--base-algo", "Rule-based")
+    assert done.returncode == 0, done.stderr
+    assert "| PAH-MLGAT vs base Rule-based |" in done.stdout
+    assert "0: -50.0, 1: -50.0" in done.stdout
+    refused = script(str(tmp_path), str(tmp_path), "--base-algo", "PAH-GCN")
+    assert refused.returncode == 2
+    assert "error: PAH-GCN has no finished cell in" in refused.stderr
+    assert "Traceback" not in refused.stderr

@@ -9,6 +9,11 @@ cell that both output folders finished and reads from the cells'
 ``settings.json`` what the two runs differ in, the CPU included: on another
 CPU a learner trains to another model (docs/experiments.md § "The defaults on
 a third machine"), so such a pair differs in more than the setting.
+
+With a base algorithm, every row is paired with that one row of the base run
+instead (e.g. each graph row against PAH-DNN, Table IV's "Imp." rows, or a
+learner against the rule-based driver): the test episodes of a seed are the
+same for every row, so this pairing is free of their spread too.
 """
 
 from __future__ import annotations
@@ -126,7 +131,10 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
 
 
 def compare_runs(
-    base: Run, variant: Run, algorithms: Sequence[str] | None = None
+    base: Run,
+    variant: Run,
+    algorithms: Sequence[str] | None = None,
+    base_algorithm: str | None = None,
 ) -> list[dict[str, Any]]:
     """One row per algorithm both runs finished a seed of, paired by seed.
 
@@ -134,10 +142,14 @@ def compare_runs(
         base: The run without the setting (e.g. the defaults).
         variant: The run with it.
         algorithms: Rows to compare, in this order (default: the base run's
-            algorithms that the variant has, in Table IV's order).
+            algorithms that the variant has, in Table IV's order; with
+            ``base_algorithm``, the variant run's algorithms but that one).
+        base_algorithm: The base run's row that every variant row is paired
+            with (default: each variant row with the same row of the base).
 
     Returns:
-        Rows with ``algorithm``, ``seeds`` (both runs finished), ``base`` and
+        Rows with ``algorithm``, ``base_algorithm`` (the base row it is
+        paired with), ``seeds`` (both runs finished), ``base`` and
         ``variant`` (``{seed: outcome shares}``), ``diff_per_seed`` (variant
         − base exit share per seed), ``diff_mean``, ``diff_ci95`` (Student's
         t over the seeds; NaN below 2), ``base_mean``/``variant_mean`` and
@@ -148,32 +160,47 @@ def compare_runs(
         out.
 
     Raises:
-        ValueError: for a requested algorithm that either run lacks.
+        ValueError: for a requested algorithm that either run lacks, or a
+            ``base_algorithm`` the base run lacks.
     """
+    if base_algorithm is not None and base_algorithm not in base.outcomes:
+        raise ValueError(f"{base_algorithm} has no finished cell in {base.folder}")
     order = {name: k for k, name in enumerate(ALL_ROWS)}  # Table IV's, then others
+    listed = base.outcomes if base_algorithm is None else variant.outcomes
     names = list(
-        algorithms or sorted(base.outcomes, key=lambda a: (order.get(a, len(order)), a))
+        algorithms
+        or sorted(
+            (a for a in listed if a != base_algorithm),
+            key=lambda a: (order.get(a, len(order)), a),
+        )
     )
     rows = []
     for algorithm in names:
-        missing = [r.folder for r in (base, variant) if algorithm not in r.outcomes]
+        theirs = algorithm if base_algorithm is None else base_algorithm
+        missing = [
+            r.folder
+            for r, name in ((base, theirs), (variant, algorithm))
+            if name not in r.outcomes
+        ]
         if missing:
             if algorithms:
                 where = ", ".join(map(str, missing))
                 raise ValueError(f"{algorithm} has no finished cell in {where}")
             continue
-        seeds = sorted(set(base.outcomes[algorithm]) & set(variant.outcomes[algorithm]))
+        ours, reference = variant.outcomes[algorithm], base.outcomes[theirs]
+        seeds = sorted(set(reference) & set(ours))
         if not seeds:
             continue
-        variant_exit = [variant.outcomes[algorithm][s]["success_rate"] for s in seeds]
-        base_exit = [base.outcomes[algorithm][s]["success_rate"] for s in seeds]
+        variant_exit = [ours[s]["success_rate"] for s in seeds]
+        base_exit = [reference[s]["success_rate"] for s in seeds]
         diffs = [v - b for v, b in zip(variant_exit, base_exit, strict=True)]
         rows.append(
             {
                 "algorithm": algorithm,
+                "base_algorithm": theirs,
                 "seeds": seeds,
-                "base": {s: base.outcomes[algorithm][s] for s in seeds},
-                "variant": {s: variant.outcomes[algorithm][s] for s in seeds},
+                "base": {s: reference[s] for s in seeds},
+                "variant": {s: ours[s] for s in seeds},
                 "diff_per_seed": diffs,
                 "diff_mean": float(np.mean(diffs)),
                 "diff_ci95": confidence_interval(diffs),
@@ -182,17 +209,12 @@ def compare_runs(
                 "variant_mean": float(np.mean(variant_exit)),
                 "variant_ci95": confidence_interval(variant_exit),
                 "differences": setting_differences(
-                    base.settings[algorithm][seeds[0]],
+                    base.settings[theirs][seeds[0]],
                     variant.settings[algorithm][seeds[0]],
                 ),
                 "commits": tuple(
-                    sorted(
-                        {
-                            r.settings[algorithm][s].get("git_commit") or ""
-                            for s in seeds
-                        }
-                    )
-                    for r in (base, variant)
+                    sorted({r.settings[name][s].get("git_commit") or "" for s in seeds})
+                    for r, name in ((base, theirs), (variant, algorithm))
                 ),
             }
         )
@@ -240,7 +262,7 @@ def to_markdown(rows: Sequence[Mapping[str, Any]], base: str, variant: str) -> s
     lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         cells = [
-            row["algorithm"],
+            _label(row),
             _per_seed(row["base"]),
             _per_seed(row["variant"]),
             _mean(row["base_mean"], row["base_ci95"]),
@@ -269,7 +291,7 @@ def _difference_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     for row in rows:
         for key, (old, new) in row["differences"].items():
             change = (key, repr(old), repr(new))
-            by_change.setdefault(change, []).append(row["algorithm"])
+            by_change.setdefault(change, []).append(_label(row))
     if by_change:
         lines = ["What the runs record differently (base → variant):"]
     else:
@@ -290,6 +312,13 @@ def _difference_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             "so those pairs differ in more than the settings."
         )
     return lines
+
+
+def _label(row: Mapping[str, Any]) -> str:
+    """The row's algorithm, and the base row it is paired with if another."""
+    if row["base_algorithm"] == row["algorithm"]:
+        return row["algorithm"]
+    return f"{row['algorithm']} vs base {row['base_algorithm']}"
 
 
 def _commits(commits: Sequence[str]) -> str:
