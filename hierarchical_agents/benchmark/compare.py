@@ -11,8 +11,8 @@ CPU a learner trains to another model (docs/experiments.md § "The defaults on
 a third machine"), so such a pair differs in more than the setting.
 
 With a base algorithm, every row is paired with that one row of the base run
-instead (e.g. each graph row against PAH-DNN, Table IV's "Imp." rows, or a
-learner against the rule-based driver): the test episodes of a seed are the
+instead (e.g. each graph row against PAH-DNN, or a learner against the
+rule-based driver): the test episodes of a seed are the
 same for every row, so this pairing is free of their spread too.
 """
 
