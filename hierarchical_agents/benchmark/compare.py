@@ -12,8 +12,8 @@ a third machine"), so such a pair differs in more than the setting.
 
 With a base algorithm, every row is paired with that one row of the base run
 instead (e.g. each graph row against PAH-DNN, or a learner against the
-rule-based driver): the test episodes of a seed are the
-same for every row, so this pairing is free of their spread too.
+rule-based driver): the test episodes of a seed are the same for every row,
+so this pairing is free of their spread too.
 """
 
 from __future__ import annotations
@@ -177,11 +177,8 @@ def compare_runs(
     rows = []
     for algorithm in names:
         theirs = algorithm if base_algorithm is None else base_algorithm
-        missing = [
-            r.folder
-            for r, name in ((base, theirs), (variant, algorithm))
-            if name not in r.outcomes
-        ]
+        sides = ((base, theirs), (variant, algorithm))
+        missing = [r.folder for r, name in sides if name not in r.outcomes]
         if missing:
             if algorithms:
                 where = ", ".join(map(str, missing))
@@ -214,7 +211,7 @@ def compare_runs(
                 ),
                 "commits": tuple(
                     sorted({r.settings[name][s].get("git_commit") or "" for s in seeds})
-                    for r, name in ((base, theirs), (variant, algorithm))
+                    for r, name in sides
                 ),
             }
         )
