@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -222,24 +223,26 @@ def test_compare_runs__pairs_each_row_with_the_base_algorithm(tmp_path):
         compare_runs(*runs, ["PAH-GCN"], base_algorithm="PAH-DNN")
 
 
-def test_compare_runs_script__base_algo_and_refusals(tmp_path):
+def test_compare_runs_script__base_algo_and_refusals(tmp_path, monkeypatch, capsys):
+    # In-process, as the perf scripts' tests run theirs:
+    # test_compare_runs_script__prints_the_comparison runs the script itself.
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    script = importlib.import_module("compare_runs")
     for seed in (0, 1):
         write_cell(tmp_path, "Rule-based", seed, [1.0])
         write_cell(tmp_path, "PAH-MLGAT", seed, [0.5])
-
-    def script(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [sys.executable, "benchmarks/compare_runs.py", *args],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-        )
-
-    done = script(str(tmp_path), str(tmp_path), "--base-algo", "Rule-based")
-    assert done.returncode == 0, done.stderr
-    assert "| PAH-MLGAT vs base Rule-based |" in done.stdout
-    assert "0: -50.0, 1: -50.0" in done.stdout
-    refused = script(str(tmp_path), str(tmp_path), "--base-algo", "PAH-GCN")
-    assert refused.returncode == 2
-    assert "error: PAH-GCN has no finished cell in" in refused.stderr
-    assert "Traceback" not in refused.stderr
+    runs = [str(tmp_path), str(tmp_path)]
+    monkeypatch.setattr(
+        sys, "argv", ["compare_runs.py", *runs, "--base-algo", "Rule-based"]
+    )
+    script.main()
+    printed = capsys.readouterr().out
+    assert "| PAH-MLGAT vs base Rule-based |" in printed
+    assert "0: -50.0, 1: -50.0" in printed
+    monkeypatch.setattr(
+        sys, "argv", ["compare_runs.py", *runs, "--base-algo", "PAH-GCN"]
+    )
+    with pytest.raises(SystemExit) as refused:
+        script.main()
+    assert refused.value.code == 2
+    assert "error: PAH-GCN has no finished cell in" in capsys.readouterr().err
