@@ -10,12 +10,12 @@ import torch
 import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
 from hierarchical_agents.buffers import GraphReplaySamples, importance_weighted
 from hierarchical_agents.hyperparams import DQNHyperparams
 from hierarchical_agents.policies import DuelingQNetwork
+from hierarchical_agents.target_update import SoftTargetUpdate
 
 
 def double_dqn_target(
@@ -81,7 +81,6 @@ class GDDQN:
         self.n_actions = n_actions
         self.td_loss = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}[td_loss]
         self.gamma = gamma
-        self.tau = tau
         self.max_grad_norm = max_grad_norm
         self.device = torch.device(device)
         self.q_net = DuelingQNetwork(
@@ -92,6 +91,8 @@ class GDDQN:
             net_arch,
         ).to(self.device)
         self.q_net_target = copy.deepcopy(self.q_net).requires_grad_(False)
+        self._soft_update = SoftTargetUpdate(self.q_net, self.q_net_target, tau)
+        self._q_params = list(self.q_net.parameters())
         self.optimizer = torch.optim.Adam(
             self.q_net.parameters(), lr=learning_rate, fused=True
         )
@@ -204,14 +205,14 @@ class GDDQN:
         loss = importance_weighted(self.td_loss, q, target, batch)
         self.optimizer.zero_grad()
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), self.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self._q_params, self.max_grad_norm)
         self.optimizer.step()
         self.soft_update()
         return float(loss.item()), (q - target).abs().detach().cpu().numpy()
 
     def soft_update(self) -> None:
         """Move the target network toward the online one by τ."""
-        polyak_update(self.q_net.parameters(), self.q_net_target.parameters(), self.tau)
+        self._soft_update()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks and optimizer state."""

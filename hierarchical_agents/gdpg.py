@@ -10,12 +10,12 @@ import torch
 import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-from stable_baselines3.common.utils import polyak_update
 from torch import Tensor
 
 from hierarchical_agents.buffers import GraphReplaySamples, importance_weighted
 from hierarchical_agents.hyperparams import DDPGHyperparams
 from hierarchical_agents.policies import Actor, Critic
+from hierarchical_agents.target_update import SoftTargetUpdate
 
 
 def ddpg_critic_target(
@@ -64,7 +64,6 @@ class GDPG:
         device: torch.device | str = "cpu",
     ) -> None:
         self.gamma = gamma
-        self.tau = tau
         self.device = torch.device(device)
         self.actor = Actor(
             observation_space,
@@ -80,6 +79,10 @@ class GDPG:
         ).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self._soft_updates = (
+            SoftTargetUpdate(self.actor, self.actor_target, tau),
+            SoftTargetUpdate(self.critic, self.critic_target, tau),
+        )
         self.actor_optimizer = torch.optim.Adam(
             self.actor.parameters(), lr=actor_learning_rate, fused=True
         )
@@ -171,10 +174,8 @@ class GDPG:
 
     def soft_update(self) -> None:
         """Move both target networks toward the online ones by τ."""
-        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-        polyak_update(
-            self.critic.parameters(), self.critic_target.parameters(), self.tau
-        )
+        for update in self._soft_updates:
+            update()
 
     def state_dict(self) -> dict[str, Any]:
         """Networks and optimizer states."""

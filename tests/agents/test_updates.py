@@ -1,9 +1,13 @@
 from __future__ import annotations
 
+import copy
+
 import numpy as np
+import pytest
 import torch
 from conftest import SMALL_NETS
 from fake_ramp_env import FakeRampEnv
+from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
 from hierarchical_agents import GDDQN, GDPG, MLPExtractor
@@ -11,6 +15,7 @@ from hierarchical_agents.buffers import GraphReplaySamples
 from hierarchical_agents.gddqn import double_dqn_target
 from hierarchical_agents.gdpg import ddpg_critic_target
 from hierarchical_agents.policies import dueling
+from hierarchical_agents.target_update import SoftTargetUpdate
 
 
 def test_dueling__q_is_v_plus_centred_advantage() -> None:
@@ -123,6 +128,45 @@ def test_train_step__moves_the_targets_by_tau_after_every_update() -> None:
         ddpg.train_step(_one_sample_batch(env, torch.tensor([0.2])))
         _assert_polyak(ddpg.actor_target, old_actor, ddpg.actor, tau)
         _assert_polyak(ddpg.critic_target, old_critic, ddpg.critic, tau)
+
+
+def test_train_step__moves_the_targets_after_a_load_state_dict() -> None:
+    # The soft update holds the parameter lists it was built with: a loaded
+    # state must land in those tensors, not replace them.
+    torch.manual_seed(0)
+    env = FakeRampEnv()
+    space, tau = env.observation_space, 0.1
+    args = (space, 3, MLPExtractor, {"dimension": "L", **SMALL_NETS}, [32])
+    trained = GDDQN(*args, 1e-2, 0.9, tau)
+    trained.train_step(_one_sample_batch(env, torch.tensor([1])))
+    dqn = GDDQN(*args, 1e-2, 0.9, tau)
+    dqn.load_state_dict(trained.state_dict())
+    old_q = [p.detach().clone() for p in dqn.q_net_target.parameters()]
+    dqn.train_step(_one_sample_batch(env, torch.tensor([1])))
+    _assert_polyak(dqn.q_net_target, old_q, dqn.q_net, tau)
+
+
+def test_soft_target_update__matches_sb3_polyak_update_bit_for_bit() -> None:
+    torch.manual_seed(0)
+    online = nn.Sequential(nn.Linear(7, 16), nn.ReLU(), nn.Linear(16, 3))
+    ours, sb3 = copy.deepcopy(online), copy.deepcopy(online)
+    update = SoftTargetUpdate(online, ours, 0.0123)
+    for _ in range(20):
+        with torch.no_grad():
+            for p in online.parameters():
+                p.add_(torch.randn_like(p))
+        update()
+        polyak_update(online.parameters(), sb3.parameters(), 0.0123)
+    for a, b in zip(ours.parameters(), sb3.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_soft_target_update__refuses_a_bad_tau_or_another_network() -> None:
+    net = nn.Linear(3, 2)
+    with pytest.raises(ValueError, match="tau"):
+        SoftTargetUpdate(net, copy.deepcopy(net), 1.5)
+    with pytest.raises(ValueError, match="differ"):
+        SoftTargetUpdate(net, nn.Linear(3, 4), 0.1)
 
 
 def _two_sample_batch(env: FakeRampEnv, weights: list[float] | None):
