@@ -187,6 +187,8 @@ def test_lane_learner__learns_to_merge_and_exit_on_the_tiny_road(name) -> None:
     # them; two of three are asked (docs/agents.md, "Learning on the real env").
     learned = 0
     for seed in MAJORITY_SEEDS:
+        if learned == 2:  # the third seed cannot change the outcome
+            break
         untrained, eval_env = lane_learner(name, seed)
         assert not greedy_exits(untrained, eval_env)
         model, _ = lane_learner(name, seed)
@@ -260,6 +262,8 @@ def test_d3qn__learns_to_merge_on_the_tiny_road() -> None:
     }
     merged = 0
     for seed in MAJORITY_SEEDS:
+        if merged == 2:  # the third seed cannot change the outcome
+            break
         model = ha.make_algorithm(
             "D3QN",
             tiny_env("D3QN"),
