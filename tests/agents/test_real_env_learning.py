@@ -214,15 +214,22 @@ def follow_return(model: Any, env: Any) -> tuple[float, str]:
 
 
 @pytest.mark.parametrize(
-    ("name", "seed"),
-    [("PAH-DNN", 1), ("PAH-DNN", 2), pytest.param("PAH-MLGAT", 1, marks=SLOW)],
+    ("name", "seed", "steps"),
+    [
+        ("PAH-DNN", 1, 3000),
+        ("PAH-DNN", 2, 3000),
+        pytest.param("PAH-MLGAT", 1, 4000, marks=SLOW),
+    ],
 )
 def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
-    name, seed
+    name, seed, steps
 ) -> None:
     # Untrained the greedy F return is 29.2 (PAH-DNN seed 1), 18.6 (seed 2) or
-    # −68.7 (PAH-MLGAT seed 1: it stalls); after 4000 steps it is ≈ 49–52
-    # (holding lane 0's 20 m/s all the way pays ≈ 52).
+    # −68.7 (PAH-MLGAT seed 1: it stalls); after 4000 steps it is ≈ 49–52,
+    # and after 3000 steps PAH-DNN seeds 0–4 reach 50.0, 49.5, 50.6, 47.2 and
+    # 48.0 (after 2500 seed 3 is at 37.0); holding lane 0's 20 m/s all the
+    # way pays ≈ 52. With the actor loss's sign flipped seeds 1 and 2 stall
+    # (−122.2).
     env = tiny_env(name, TINY_EXIT)
     model = ha.make_algorithm(
         name,
@@ -235,7 +242,7 @@ def test_follow_learner__learns_to_drive_at_the_top_of_the_speed_range(
     model.lane_agent.act = lambda *_: np.array([scripted_lane(env.simulator, 180.0)])
     eval_env = tiny_env(name, TINY_EXIT)
     before, _ = follow_return(model, eval_env)
-    model.learn(4000, progress_bar=False)
+    model.learn(steps, progress_bar=False)
     after, outcome = follow_return(model, eval_env)
     assert outcome == "exited"
     assert after >= 45.0 and after > before + 10.0, (before, after)
