@@ -210,6 +210,11 @@ class GDDQN:
         self.soft_update()
         return float(loss.item()), (q - target).abs().detach().cpu().numpy()
 
+    @property
+    def tau(self) -> float:
+        """Soft update rate τ of the target (read-only: set at construction)."""
+        return self._soft_update.tau
+
     def soft_update(self) -> None:
         """Move the target network toward the online one by τ."""
         self._soft_update()

@@ -172,6 +172,11 @@ class GDPG:
         td_errors = (q - target).abs().detach().cpu().numpy()
         return float(critic_loss.item()), float(actor_loss.item()), td_errors
 
+    @property
+    def tau(self) -> float:
+        """Soft update rate τ of both targets (read-only: set at construction)."""
+        return self._soft_updates[0].tau
+
     def soft_update(self) -> None:
         """Move both target networks toward the online ones by τ."""
         for update in self._soft_updates:
