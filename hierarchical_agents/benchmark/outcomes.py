@@ -14,7 +14,6 @@ import io
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy import stats
 
 from mixed_autonomy_env.metrics import OUTCOME_RATES
 
@@ -54,6 +53,11 @@ def seed_means(rows: Sequence[Mapping[str, float]]) -> dict[str, float]:
 
 def confidence_interval(values: Sequence[float], level: float = 0.95) -> float:
     """Half-width of Student's t interval of the mean (NaN below 2 values)."""
+    # Imported here, not at module level: ``scipy.stats`` takes seconds to
+    # import, and every benchmark command (``--help`` included) imports this
+    # module while only the table printing needs the t quantile.
+    from scipy import stats
+
     values = np.asarray(values, dtype=float)
     if len(values) < 2:
         return float("nan")
