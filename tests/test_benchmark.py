@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import io
 import os
 import platform
 import stat
@@ -43,6 +45,7 @@ def _argv(out: Path, *extra: str) -> list[str]:
 
 
 def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    """The benchmark script in a new Python process."""
     return subprocess.run(
         [
             sys.executable,
@@ -54,6 +57,24 @@ def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
         timeout=600,
         cwd=ROOT,
     )
+
+
+def _main(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    """The benchmark's ``main`` in this process, its output captured.
+
+    The script's start-up (its exit status, its imports) is tested by
+    ``first_run`` and the refusals; the reruns call ``main`` here, which
+    saves a Python start with torch (≈ 8 s of CPU) each.
+    """
+    from hierarchical_agents.benchmark import main
+
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        try:
+            code = main(_argv(out, *extra))
+        except SystemExit as exit_info:  # argparse refusals
+            code = exit_info.code
+    return subprocess.CompletedProcess([], code, stdout.getvalue(), stderr.getvalue())
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +161,7 @@ def test_second_invocation__skips_finished_cells_and_retries_the_failed(first_ru
     out, _ = first_run
     model = out / "cells" / "PAH-DNN" / "seed_0" / "model.zip"
     stamp = model.stat().st_mtime_ns
-    proc = _run(out)
+    proc = _main(out)
     assert proc.returncode == 0, proc.stderr
     assert model.stat().st_mtime_ns == stamp  # not retrained
     assert (out / "cells" / "D3QN" / "seed_0" / "result.json").exists()
@@ -149,7 +170,7 @@ def test_second_invocation__skips_finished_cells_and_retries_the_failed(first_ru
 
 def test_subset_rerun__reuses_cells_and_keeps_the_whole_table(first_run):
     out, _ = first_run
-    proc = _run(out, "--algos", "Rule-based")
+    proc = _main(out, "--algos", "Rule-based")
     assert proc.returncode == 0, proc.stderr
     assert "(reused 1 finished cells)" in proc.stdout
     with open(out / "table_iv.csv", newline="") as f:
@@ -165,7 +186,7 @@ def test_subset_rerun__reuses_cells_and_keeps_the_whole_table(first_run):
 def test_rerun_with_other_settings__is_refused_before_anything_runs(first_run):
     out, _ = first_run
     table = (out / "table_iv.md").read_bytes()
-    proc = _run(out, "--env", "episode_seconds=30", "--algos", "PAH-DNN")
+    proc = _main(out, "--env", "episode_seconds=30", "--algos", "PAH-DNN")
     assert proc.returncode == 2
     assert "refused" in proc.stderr and "episode_seconds" in proc.stderr
     assert (out / "table_iv.md").read_bytes() == table
@@ -179,7 +200,7 @@ def test_rerun_with_other_settings__leaves_mismatched_cells_out_of_the_report(
     out, _ = first_run
     copy = tmp_path / "copy"
     shutil.copytree(out / "cells" / "Rule-based", copy / "cells" / "Rule-based")
-    proc = _run(copy, "--algos", "Rule-based", "--test-episodes", "1", "--seeds", "1")
+    proc = _main(copy, "--algos", "Rule-based", "--test-episodes", "1", "--seeds", "1")
     assert proc.returncode == 0, proc.stderr
     assert "left out of the report: 1 finished cells" in proc.stdout
     with open(copy / "table_iv.csv", newline="") as f:
@@ -205,7 +226,7 @@ def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
     old_record = json.loads((cell / "settings.json").read_text())
     old_result = json.loads((cell / "result.json").read_text())
     args = ("--algos", "PAH-DNN", "Rule-based", "--test-episodes", "3")
-    proc = _run(copy, *args)
+    proc = _main(copy, *args)
     assert proc.returncode == 0, proc.stderr
     assert "reused" not in proc.stdout
     assert {n: (cell / n).read_bytes() for n in trained} == trained  # not retrained
@@ -221,7 +242,7 @@ def test_rerun_with_other_test_episodes__tests_the_trained_models_again(
     assert not (cell / "train_state.json").exists()
     with open(copy / "table_iv.csv", newline="") as f:
         assert {r["episodes"] for r in csv.DictReader(f)} == {"3"}
-    assert "(reused 2 finished cells)" in _run(copy, *args).stdout
+    assert "(reused 2 finished cells)" in _main(copy, *args).stdout
 
 
 def test_cell_tested_by_an_older_version__report_refused_until_tested_again(
@@ -241,11 +262,11 @@ def test_cell_tested_by_an_older_version__report_refused_until_tested_again(
         del row["n_lane_changes_exited"]
     write_csv(cell / "test_episodes.csv", tests)
     # a report that includes the cell without testing it is refused
-    proc = _run(copy, "--algos", "Rule-based")
+    proc = _main(copy, "--algos", "Rule-based")
     assert proc.returncode == 1
     assert "report not written" in proc.stderr and "Traceback" not in proc.stderr
     assert "n_lane_changes_exited" in proc.stderr and "rerun" in proc.stderr
-    proc = _run(copy, "--algos", "PAH-DNN")  # the fix: its model is tested again
+    proc = _main(copy, "--algos", "PAH-DNN")  # the fix: its model is tested again
     assert proc.returncode == 0, proc.stderr
     assert "reused" not in proc.stdout
     assert {n: (cell / n).read_bytes() for n in trained} == trained  # not retrained
@@ -526,6 +547,6 @@ def test_train_env__recorded_when_set_and_must_keep_the_spaces():
 
 def test_train_env__changing_it_refuses_a_rerun(first_run):
     out, _ = first_run
-    proc = _run(out, "--train-env", "episode_seconds=20")
+    proc = _main(out, "--train-env", "episode_seconds=20")
     assert proc.returncode == 2, proc.stderr
     assert "train_env_config" in proc.stderr
