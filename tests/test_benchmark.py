@@ -63,8 +63,9 @@ def _main(out: Path, *extra: str) -> subprocess.CompletedProcess:
     """The benchmark's ``main`` in this process, its output captured.
 
     The script's start-up (its exit status, its imports) is tested by
-    ``first_run`` and the refusals; the reruns call ``main`` here, which
-    saves a Python start with torch (≈ 8 s of CPU) each.
+    ``first_run`` and the first refusal of an unknown hyperparameter; the
+    reruns call ``main`` here, which saves a Python start with torch (≈ 8 s
+    of CPU) each.
     """
     from hierarchical_agents.benchmark import main
 
