@@ -108,6 +108,10 @@ def test_smoke__table_has_the_rows_and_columns_of_table_iv(first_run):
     assert "| Rule-based (not learned) |" in markdown
     outcomes = (out / "outcomes.md").read_text()
     assert "| PAH-MLGAT | 0: " in outcomes and "| Rule-based | 0: " in outcomes
+    beside_paper = (out / "table_iv_vs_paper.md").read_text()
+    assert "| PAH-MLGAT | 95.2 % (8.5 %) |" in beside_paper  # the paper's row
+    assert "| 1 × 1, 2 |" in beside_paper  # 1 seed × 1 episode, 2 tests per seed
+    assert "paper p_success" in proc.stdout
     stability = (out / "training_stability.md").read_text()  # learned rows only
     assert "| PAH-MLGAT | 0 | 1 | 1 |" in stability and "Rule-based" not in stability
     rule_based = out / "cells" / "Rule-based" / "seed_0"

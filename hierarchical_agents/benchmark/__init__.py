@@ -2,8 +2,9 @@
 
 Layout: :mod:`.profiles` (budgets), :mod:`.cell` (train and test one algorithm
 × seed, resumable), :mod:`.backends` (local process pool or Ray),
-:mod:`.table` (Table IV), :mod:`.outcomes` (exit, crash, missed exit and
-timeout shares per seed), :mod:`.diagnostics` (where a cell's CAVs fail),
+:mod:`.table` (Table IV), :mod:`.paper` (the paper's Table IV beside the
+run's), :mod:`.outcomes` (exit, crash, missed exit and timeout shares per
+seed), :mod:`.diagnostics` (where a cell's CAVs fail),
 :mod:`.compare` (two runs paired by seed), :mod:`.figures`, :mod:`.report`,
 :mod:`.cli`.
 """

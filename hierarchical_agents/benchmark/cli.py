@@ -314,6 +314,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "run_baselines.py") -> i
         print(f"report not written: {err}", file=sys.stderr)
         return 1
     print(Path(files["table_md"]).read_text())
+    print(Path(files["paper_md"]).read_text())
     print(Path(files["outcomes_md"]).read_text())
     print(Path(files["stability_md"]).read_text())
     for name, path in files.items():

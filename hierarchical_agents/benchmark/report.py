@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hierarchical_agents.benchmark import figures, outcomes, stability, table
+from hierarchical_agents.benchmark import figures, outcomes, paper, stability, table
 from hierarchical_agents.benchmark.cell import TEST_FILE, CellSpec, read_csv
 from hierarchical_agents.benchmark.profiles import RULE_BASED
 from hierarchical_agents.benchmark.storage import read_json, write_text
@@ -17,7 +17,7 @@ from mixed_autonomy_env.config import make_config
 def write_report(
     specs: Sequence[CellSpec], out_dir: Path
 ) -> tuple[dict[str, Path], list[str]]:
-    """Write Table IV, its improvements, the outcome and stability tables, figures.
+    """Write Table IV, its improvements, the paper's beside it, outcomes, figures.
 
     Args:
         specs: The finished cells to report (others are skipped).
@@ -32,11 +32,15 @@ def write_report(
     trajectories: dict[str, dict[str, np.ndarray]] = {}
     selected: dict[str, dict[int, int]] = {}
     env_config: dict = {}
+    train_episodes: dict[str, int] = {}
     for spec in specs:
         folder = spec.folder
         if not (folder / "result.json").exists():
             continue
         env_config = spec.env_config
+        train_episodes[spec.algorithm] = (
+            0 if spec.algorithm == RULE_BASED else spec.train_episodes
+        )
         by_seed.setdefault(spec.algorithm, {})[spec.seed] = outcomes.with_not_entered(
             read_csv(folder / TEST_FILE)
         )
@@ -61,6 +65,8 @@ def write_report(
         "table_csv": out_dir / "table_iv.csv",
         "table_improvements_csv": out_dir / "table_iv_improvements.csv",
         "table_md": out_dir / "table_iv.md",
+        "paper_csv": out_dir / "table_iv_vs_paper.csv",
+        "paper_md": out_dir / "table_iv_vs_paper.md",
         "outcomes_csv": out_dir / "outcomes.csv",
         "outcomes_md": out_dir / "outcomes.md",
         "stability_csv": out_dir / "training_stability.csv",
@@ -72,6 +78,11 @@ def write_report(
         table.improvements_to_csv(table.improvement_rows(rows)),
     )
     write_text(files["table_md"], table.to_markdown(rows))
+    beside_paper = paper.comparison_rows(
+        rows, {a: sorted(s) for a, s in by_seed.items()}, train_episodes
+    )
+    write_text(files["paper_csv"], paper.to_csv(beside_paper))
+    write_text(files["paper_md"], paper.to_markdown(beside_paper))
     outcome_rows = outcomes.outcome_rows(by_seed, selected, RULE_BASED)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
     write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows, RULE_BASED))
