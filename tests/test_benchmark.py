@@ -147,7 +147,12 @@ def test_smoke__cells_record_their_settings_and_files_are_0644(first_run):
 
 def test_smoke__figures_are_valid_pngs(first_run):
     out, _ = first_run
-    for name in ("training_curves", "trajectories_3d", "trajectories_lanes"):
+    for name in (
+        "training_curves",
+        "trajectories_3d",
+        "trajectories_lanes",
+        "success_beside_paper",
+    ):
         data = (out / f"{name}.png").read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
 

@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from hierarchical_agents.benchmark.figures import success_beside_paper
 from hierarchical_agents.benchmark.paper import (
     COLUMNS,
     PAPER_TABLE_IV,
@@ -84,3 +85,15 @@ def test_to_csv__one_line_per_algorithm_with_every_column():
     assert float(line["paper_success_mean"]) == pytest.approx(0.104)
     assert float(line["success_difference"]) == pytest.approx(0.1 - 0.104)
     assert float(line["test_episodes_per_seed"]) == 10
+
+
+def test_success_figure__drawn_per_algorithm_and_not_without_one(tmp_path):
+    path = tmp_path / "success.png"
+    assert success_beside_paper({"PAH-GAT": {}}, {"PAH-GAT": 10}, path) is None
+    assert not path.exists()
+    drawn = success_beside_paper(
+        {"PAH-GAT": {0: 0.5, 1: 0.7}, RULE_BASED: {0: 0.97}},
+        {"PAH-GAT": 100, RULE_BASED: 0},
+        path,
+    )
+    assert drawn == path and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

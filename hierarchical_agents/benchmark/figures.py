@@ -5,7 +5,9 @@
 - 3D spatiotemporal trajectories (lane × position × time) and lane-based planar
   trajectories (position × time per lane, the auxiliary lane −1 included) of
   the median-reward test episode of PAH-MLGAT, PAH-GAT and PAH-DNN; HVs in
-  grey, each CAV's outcome marked where its trajectory ends.
+  grey, each CAV's outcome marked where its trajectory ends;
+- the test success per algorithm beside the paper's Table IV (not a figure of
+  the paper): the mean over seeds, each seed's value and the paper's.
 
 A figure with nothing to draw is not written: the functions return None and
 say why in :data:`NOT_DRAWN`.
@@ -28,6 +30,8 @@ from mixed_autonomy_env.config import RampConfig  # noqa: E402
 from mixed_autonomy_env.sim.state import Outcome  # noqa: E402
 
 from .outcomes import seed_count  # noqa: E402
+from .paper import PAPER_SEEDS, PAPER_TABLE_IV  # noqa: E402
+from .profiles import PAPER_EPISODES  # noqa: E402
 
 TRAJECTORY_ALGORITHMS = ("PAH-MLGAT", "PAH-GAT", "PAH-DNN")
 """Algorithms of the trajectory figures (the paper's Fig. 10)."""
@@ -267,6 +271,71 @@ def trajectories_by_lane(
                     )
     fig.legend(handles=_outcome_legend(names), loc="lower center", ncol=8)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def success_beside_paper(
+    seed_success: Mapping[str, Mapping[int, float]],
+    train_episodes: Mapping[str, int],
+    path: Path,
+) -> Path | None:
+    """Test success per algorithm: the run's seeds and mean, the paper's value.
+
+    Args:
+        seed_success: Per algorithm (rows in this order), the exit share
+            [fraction] of each seed's test episodes.
+        train_episodes: Training episodes per cell of each algorithm (0 for
+            one not trained).
+        path: PNG file to write.
+
+    Returns:
+        ``path``, or None (nothing written) without any algorithm.
+    """
+    names = [a for a, seeds in seed_success.items() if seeds]
+    if not names:
+        return None
+    x = np.arange(len(names))
+    width = 0.38
+    fig, ax = plt.subplots(figsize=(1.5 * len(names) + 2.0, 4.2))
+    paper = [
+        PAPER_TABLE_IV[a].success_mean if a in PAPER_TABLE_IV else np.nan for a in names
+    ]
+    ax.bar(
+        x - width / 2,
+        100 * np.array(paper),
+        width,
+        color="lightgrey",
+        edgecolor="grey",
+        hatch="//",
+        label=f"paper ({PAPER_EPISODES} episodes, {PAPER_SEEDS} seeds)",
+    )
+    means = [100 * np.mean(list(seed_success[a].values())) for a in names]
+    ax.bar(x + width / 2, means, width, color="tab:blue", label="here: mean over seeds")
+    for i, name in enumerate(names):
+        values = 100 * np.array(list(seed_success[name].values()))
+        ax.scatter(
+            np.full(values.size, x[i] + width / 2),
+            values,
+            color="black",
+            s=14,
+            zorder=3,
+            label="here: one seed" if i == 0 else None,
+        )
+    labels = []
+    for name in names:
+        n_seeds = seed_count(len(seed_success[name]))
+        episodes = train_episodes[name]
+        trained = f"{episodes} episodes" if episodes else "not trained"
+        labels.append(f"{name}\n{n_seeds}, {trained}")
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_ylim(0, 120)  # room above 100 % for the legend
+    ax.set_yticks(np.arange(0, 101, 20))
+    ax.set_ylabel("test success (exit share) [%]")
+    ax.set_title("Test success beside the paper's Table IV", fontsize=10)
+    ax.legend(loc="upper center", ncol=3, fontsize=8)
+    fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -94,6 +94,7 @@ def write_report(
         "training": out_dir / "training_curves.png",
         "trajectories_3d": out_dir / "trajectories_3d.png",
         "trajectories_lanes": out_dir / "trajectories_lanes.png",
+        "success_beside_paper": out_dir / "success_beside_paper.png",
     }
     drawn = {
         "training": figures.training_curves(
@@ -108,11 +109,20 @@ def write_report(
             out_dir / "trajectories_lanes.png",
             make_config(env_config),
         ),
+        "success_beside_paper": figures.success_beside_paper(
+            {
+                a: {s: outcomes.seed_means(r)["success_rate"] for s, r in seeds.items()}
+                for a, seeds in by_seed.items()
+            },
+            train_episodes,
+            out_dir / "success_beside_paper.png",
+        ),
     }
     reasons = {
         "training": "no training episodes (only the rule-based row finished)",
         "trajectories_3d": figures.NOT_DRAWN,
         "trajectories_lanes": figures.NOT_DRAWN,
+        "success_beside_paper": "no finished cell",
     }
     for name, path in drawn.items():
         if path is None:  # an older figure must not pass for this report's
