@@ -1,11 +1,11 @@
 """The paper's Table IV beside a run's: what it reports against what ran here.
 
 The paper trains every algorithm for 1000 episodes; Table III lists 5 seeds.
-Its Table IV gives μ and σ of the success rate and of N_braking per algorithm
-(as printed there, §VI-B); its T_travel and Energy columns use units the paper
-does not state, and D3QN has no L-/F-Reward, so only these two metrics are set
-beside the run's. A run's budget (seeds × training episodes, test episodes per
-seed) is printed with it, so that a quick run is not read as the paper's.
+Its Table IV (§VI-B) gives μ and σ per algorithm of six metrics; only the
+success rate and N_braking are set beside the run's here: the paper does not
+state the units of T_travel and Energy, and its reward columns are left out.
+A run's budget (seeds × training episodes, test episodes per seed) is printed
+with it, so that a quick run is not read as the paper's.
 """
 
 from __future__ import annotations
