@@ -57,14 +57,14 @@ def build_parser(prog: str = "run_baselines.py") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=prog,
         description="Train and test Table II's algorithms on greedy test "
-        "episodes;\nprint Table IV, the outcome and training-stability tables "
-        "and the figures' paths.",
+        "episodes;\nprint Table IV, the paper's beside it, the outcome and "
+        "training-stability tables and the figures' paths.",
         epilog="examples:\n"
         f"  {prog} --profile smoke                  # every row once, minutes\n"
         f"  {prog} --profile quick --workers 2      # 3 seeds x 100 episodes\n"
         f"  {prog} --profile quick --algos PAH-MLGAT --env route_features=True\n"
-        "writes <out>/table_iv.md|csv, outcomes.md|csv, "
-        "training_stability.md|csv, training_curves.png, "
+        "writes <out>/table_iv.md|csv, table_iv_vs_paper.md|csv, outcomes.md|csv, "
+        "training_stability.md|csv, training_curves.png, success_beside_paper.png, "
         "trajectories_3d.png, trajectories_lanes.png and cells/<algo>/seed_<s>/",
         formatter_class=HelpFormatter,
     )
