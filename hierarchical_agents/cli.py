@@ -151,13 +151,23 @@ def _evaluate(args: argparse.Namespace) -> None:
         values = "  ".join(f"{result.get(key, float('nan')):16.2f}" for key in keys)
         print(f"{k:7d}  {args.seed + k:7d}  {values}")
     summary = {
-        key: float(np.nanmean([r[key] for r in results if key in r]))
+        key: _mean_of_finite([r[key] for r in results if key in r])
         for key in results[0]
     }
     print(json.dumps(summary, indent=2))
     if video is not None:
         frames = env.save_gif(video, fps=1.0 / env.unwrapped.cfg.dt)
         print(f"video: {video} ({frames} frames)")
+
+
+def _mean_of_finite(values: Sequence[float]) -> float | None:
+    """Mean over the episodes that have a value; None (JSON null) if none has.
+
+    A trip metric is NaN in an episode without an exited CAV; averaging only
+    NaNs would print NaN, which is not JSON, after a numpy warning.
+    """
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else None
 
 
 def _add_device_option(parser: argparse.ArgumentParser) -> None:

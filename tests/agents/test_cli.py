@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import json
+
 import pytest
 from fake_ramp_env import FakeRampEnv
 
@@ -89,6 +91,11 @@ def test_evaluate__video_writes_a_gif_with_one_frame_per_step(
         frames = gif.n_frames
     assert frames == 31  # the reset's frame and one per 0.1 s step of 3 s
     assert f"video: {video} (31 frames)" in out
+    text = out[out.index("{") : out.rindex("}") + 1]
+    assert "NaN" not in text  # JSON has no NaN: an empty mean prints null
+    summary = json.loads(text)
+    assert summary["success_rate"] == 0.0  # 3 s: no CAV reaches the exit
+    assert summary["travel_time_exited"] is None  # no exited trip to average
 
 
 def test_evaluate__bad_video_suffix_and_render_without_display_fail_fast(
