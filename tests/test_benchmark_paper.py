@@ -46,7 +46,7 @@ def test_comparison_rows__difference_and_budget_per_seed():
             _table_row("PAH-MLGAT", 0.9, 2.0, episodes=150),
             _table_row(RULE_BASED, 0.97, 0.0, episodes=150),
         ],
-        seeds={"PAH-MLGAT": [0, 1, 2], RULE_BASED: [0, 1, 2]},
+        n_seeds={"PAH-MLGAT": 3, RULE_BASED: 3},
         train_episodes={"PAH-MLGAT": 100, RULE_BASED: 0},
     )
     mlgat, rule_based = rows
@@ -68,7 +68,7 @@ def test_comparison_rows__refuse_an_algorithm_without_seeds():
     with pytest.raises(ValueError, match="PAH-GAT: no seeds"):
         comparison_rows(
             [_table_row("PAH-GAT", 0.5, 3.0, episodes=10)],
-            seeds={},
+            n_seeds={},
             train_episodes={"PAH-GAT": 10},
         )
 
@@ -76,7 +76,7 @@ def test_comparison_rows__refuse_an_algorithm_without_seeds():
 def test_to_csv__one_line_per_algorithm_with_every_column():
     rows = comparison_rows(
         [_table_row("D3QN", 0.1, 7.0, episodes=20)],
-        seeds={"D3QN": [4, 5]},
+        n_seeds={"D3QN": 2},
         train_episodes={"D3QN": 1000},
     )
     (line,) = csv.DictReader(io.StringIO(to_csv(rows)))
@@ -89,10 +89,10 @@ def test_to_csv__one_line_per_algorithm_with_every_column():
 
 def test_success_figure__drawn_per_algorithm_and_not_without_one(tmp_path):
     path = tmp_path / "success.png"
-    assert success_beside_paper({"PAH-GAT": {}}, {"PAH-GAT": 10}, path) is None
+    assert success_beside_paper({"PAH-GAT": []}, {"PAH-GAT": 10}, path) is None
     assert not path.exists()
     drawn = success_beside_paper(
-        {"PAH-GAT": {0: 0.5, 1: 0.7}, RULE_BASED: {0: 0.97}},
+        {"PAH-GAT": [0.5, 0.7], RULE_BASED: [0.97]},
         {"PAH-GAT": 100, RULE_BASED: 0},
         path,
     )

@@ -277,7 +277,7 @@ def trajectories_by_lane(
 
 
 def success_beside_paper(
-    seed_success: Mapping[str, Mapping[int, float]],
+    seed_success: Mapping[str, Sequence[float]],
     train_episodes: Mapping[str, int],
     path: Path,
 ) -> Path | None:
@@ -285,7 +285,8 @@ def success_beside_paper(
 
     Args:
         seed_success: Per algorithm (rows in this order), the exit share
-            [fraction] of each seed's test episodes.
+            [fraction] of each seed's test episodes (the outcome rows'
+            ``success_per_seed``).
         train_episodes: Training episodes per cell of each algorithm (0 for
             one not trained).
         path: PNG file to write.
@@ -311,10 +312,10 @@ def success_beside_paper(
         hatch="//",
         label=f"paper ({PAPER_EPISODES} episodes, {PAPER_SEEDS} seeds)",
     )
-    means = [100 * np.mean(list(seed_success[a].values())) for a in names]
+    means = [100 * np.mean(seed_success[a]) for a in names]
     ax.bar(x + width / 2, means, width, color="tab:blue", label="here: mean over seeds")
     for i, name in enumerate(names):
-        values = 100 * np.array(list(seed_success[name].values()))
+        values = 100 * np.asarray(seed_success[name])
         ax.scatter(
             np.full(values.size, x[i] + width / 2),
             values,

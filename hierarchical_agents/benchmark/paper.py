@@ -66,7 +66,7 @@ COLUMNS = (
 
 def comparison_rows(
     table_rows: Sequence[Mapping],
-    seeds: Mapping[str, Sequence[int]],
+    n_seeds: Mapping[str, int],
     train_episodes: Mapping[str, int],
 ) -> list[dict]:
     """The run's success and braking beside the paper's, one row per algorithm.
@@ -74,7 +74,7 @@ def comparison_rows(
     Args:
         table_rows: Rows of :func:`hierarchical_agents.benchmark.table.table_rows`
             (``episodes`` counts the test episodes of every seed together).
-        seeds: The seeds each algorithm's rows cover.
+        n_seeds: The number of seeds each algorithm's rows cover.
         train_episodes: Training episodes per cell of each algorithm (0 for
             the rule-based driver).
 
@@ -90,8 +90,8 @@ def comparison_rows(
     rows = []
     for row in table_rows:
         name = row["algorithm"]
-        n_seeds = len(seeds.get(name, ()))
-        if n_seeds == 0:
+        seeds = n_seeds.get(name, 0)
+        if seeds == 0:
             raise ValueError(f"{name}: no seeds given for its table row")
         paper = PAPER_TABLE_IV.get(name, PaperRow(nan, nan, nan, nan))
         success = row["success_rate_mean"]
@@ -105,9 +105,9 @@ def comparison_rows(
                 "success_difference": success - paper.success_mean,
                 "paper_braking_mean": paper.braking_mean,
                 "braking_mean": row["n_braking_exited_mean"],
-                "seeds": n_seeds,
+                "seeds": seeds,
                 "train_episodes": train_episodes[name],
-                "test_episodes_per_seed": row["episodes"] / n_seeds,
+                "test_episodes_per_seed": row["episodes"] / seeds,
             }
         )
     return rows

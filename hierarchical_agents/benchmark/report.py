@@ -78,12 +78,13 @@ def write_report(
         table.improvements_to_csv(table.improvement_rows(rows)),
     )
     write_text(files["table_md"], table.to_markdown(rows))
+    outcome_rows = outcomes.outcome_rows(by_seed, selected, RULE_BASED)
+    success_per_seed = {r["algorithm"]: r["success_per_seed"] for r in outcome_rows}
     beside_paper = paper.comparison_rows(
-        rows, {a: sorted(s) for a, s in by_seed.items()}, train_episodes
+        rows, {a: len(s) for a, s in success_per_seed.items()}, train_episodes
     )
     write_text(files["paper_csv"], paper.to_csv(beside_paper))
     write_text(files["paper_md"], paper.to_markdown(beside_paper))
-    outcome_rows = outcomes.outcome_rows(by_seed, selected, RULE_BASED)
     write_text(files["outcomes_csv"], outcomes.to_csv(outcome_rows))
     write_text(files["outcomes_md"], outcomes.to_markdown(outcome_rows, RULE_BASED))
     stability_rows = stability.stability_rows(logs)
@@ -110,12 +111,7 @@ def write_report(
             make_config(env_config),
         ),
         "success_beside_paper": figures.success_beside_paper(
-            {
-                a: {s: outcomes.seed_means(r)["success_rate"] for s, r in seeds.items()}
-                for a, seeds in by_seed.items()
-            },
-            train_episodes,
-            out_dir / "success_beside_paper.png",
+            success_per_seed, train_episodes, out_dir / "success_beside_paper.png"
         ),
     }
     reasons = {
