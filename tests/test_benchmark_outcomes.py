@@ -48,8 +48,8 @@ def test_outcome_rows__per_seed_means_and_shares():
     assert a["missed_exit_rate"] == pytest.approx(0.2)
     assert a["success_ci95"] > 0.0 and math.isnan(b["success_ci95"])
     markdown = to_markdown([a, b])
-    assert "| A | 0: 80, 1: 40 | 60.0 ± " in markdown
-    assert "| B | 0: 20 | 20.0 % (1 seed) | 80.0 % |" in markdown
+    assert "| A | 0: 80.0, 1: 40.0 | 60.0 ± " in markdown
+    assert "| B | 0: 20.0 | 20.0 % (1 seed) | 80.0 % |" in markdown
     lines = to_csv([a, b]).splitlines()
     assert (
         lines[0]

@@ -193,7 +193,7 @@ def to_markdown(rows: Sequence[Mapping], reference: str | None = None) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         per_seed = ", ".join(
-            f"{s}: {100 * v:.0f}"
+            f"{s}: {100 * v:.1f}"  # 50 test episodes resolve 0.4 points
             for s, v in zip(row["seeds"], row["success_per_seed"], strict=True)
         )
         ci = row["success_ci95"]
